@@ -1,0 +1,69 @@
+# The MIC suite. Every target sets itself up first; all of them are idempotent.
+#   make demo   -- the main job (arrives with the scenario runner)
+#   make test   -- set up, build, lint, type-check, run the test suite
+#   make setup  -- only the set-up: venv from requirements.lock, ROS wheel fix-ups, colcon build
+SHELL := /bin/bash
+.SHELLFLAGS := -eu -o pipefail -c
+.DEFAULT_GOAL := help
+
+PYTHON ?= python3.11
+VENV := .venv
+VPY := $(VENV)/bin/python
+STAMP_VENV := $(VENV)/.installed-lock
+STAMP_BUILD := ros2_ws/install/.mic-built
+ENV := source tools/env.sh &&
+# Everything colcon builds from: rebuild when any of it changes.
+WS_SOURCES := $(shell find src config -type f -not -name '*.pyc' -not -path '*/__pycache__/*' 2>/dev/null)
+PYTEST_ARGS ?=
+
+.PHONY: help setup build lint typecheck test demo bench soak lock clean
+
+help:
+	@echo "make demo | make test | make setup | make bench | make lock | make clean"
+
+$(STAMP_VENV): requirements.lock tools/fix_ros_wheels.py
+	@echo "== venv: $(VENV) from requirements.lock"
+	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
+	@$(VPY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r requirements.lock 2>&1 | { grep -v "is ignored: it is neither a file nor a directory" || true; }
+	@$(VPY) tools/fix_ros_wheels.py
+	@touch $@
+
+$(STAMP_BUILD): $(STAMP_VENV) $(WS_SOURCES)
+	@echo "== colcon build (ros2_ws)"
+	@mkdir -p ros2_ws/log && $(ENV) cd ros2_ws && colcon --log-base log build --base-paths ../src --symlink-install \
+	    --event-handlers console_cohesion- summary- status- terminal_title- \
+	    --cmake-args -DBUILD_TESTING=OFF -Wno-dev > log/last_build.txt 2>&1 \
+	  || { tail -n 60 log/last_build.txt; echo "colcon build failed: full log in ros2_ws/log/last_build.txt"; exit 1; }
+	@touch $@
+
+setup: $(STAMP_BUILD)
+
+build: $(STAMP_BUILD)
+
+lint: $(STAMP_VENV)
+	@echo "== ruff"
+	@$(VENV)/bin/ruff check src tests bench tools
+	@$(VENV)/bin/ruff format --check src tests bench tools
+
+typecheck: $(STAMP_BUILD)
+	@echo "== mypy"
+	@$(ENV) mypy
+
+test: setup lint typecheck
+	@echo "== pytest"
+	@$(ENV) python -m pytest $(PYTEST_ARGS)
+
+demo: setup
+	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make demo', 'the demo arrives with the scenario runner issue'))"
+
+bench: setup
+	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make bench', 'see the performance issue'))"
+
+soak: setup
+	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make soak', 'see the reliability issue'))"
+
+lock:
+	$(PYTHON) tools/lock.py
+
+clean:
+	rm -rf ros2_ws/build ros2_ws/install ros2_ws/log

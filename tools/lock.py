@@ -26,8 +26,19 @@ def main() -> int:
         venv.create(env_dir, with_pip=True)
         report = Path(tmp) / "report.json"
         subprocess.run(
-            [str(env_dir / "bin" / "python"), "-m", "pip", "install", "--quiet", "--dry-run",
-             "--ignore-installed", "--report", str(report), "-r", str(ROOT / "requirements.in")],
+            [
+                str(env_dir / "bin" / "python"),
+                "-m",
+                "pip",
+                "install",
+                "--quiet",
+                "--dry-run",
+                "--ignore-installed",
+                "--report",
+                str(report),
+                "-r",
+                str(ROOT / "requirements.in"),
+            ],
             check=True,
         )
         data = json.loads(report.read_text())

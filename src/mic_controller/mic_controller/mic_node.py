@@ -12,6 +12,7 @@ import sys
 from rclpy.node import Node
 
 from mic_controller.ros_runtime import run_node
+from mic_msgs.msg import MicState
 
 
 class MicNode(Node):
@@ -19,8 +20,6 @@ class MicNode(Node):
 
     def __init__(self) -> None:
         super().__init__("mic_node")
-        from mic_msgs.msg import MicState
-
         self._state_pub = self.create_publisher(MicState, "/mic/state", 10)
         self.get_logger().warning(
             "mic_node: the control loop is not yet available in this version; "

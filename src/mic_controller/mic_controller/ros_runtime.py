@@ -6,6 +6,7 @@ import signal
 from collections.abc import Callable
 
 import rclpy
+import rclpy.utilities
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -29,7 +30,7 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
     try:
         node = make_node()
         executor.add_node(node)
-        while not stop["requested"] and rclpy.ok():
+        while not stop["requested"] and rclpy.utilities.ok():
             executor.spin_once(timeout_sec=0.1)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
@@ -37,6 +38,6 @@ def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> in
         executor.shutdown()
         if node is not None:
             node.destroy_node()
-        if rclpy.ok():
+        if rclpy.utilities.ok():
             rclpy.shutdown()
     return 0

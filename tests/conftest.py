@@ -1,0 +1,68 @@
+"""Session-wide isolation: a private ROS_DOMAIN_ID, cleaned-up processes, no shm leftovers."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+import rclpy
+from rclpy.context import Context
+
+from harness import Processes, fastdds_shm_files, private_domain_id
+
+
+def pytest_configure(config: pytest.Config) -> None:
+    # Reserve the domain before any rclpy context exists in this process.
+    manager = private_domain_id()
+    domain = manager.__enter__()
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
+    config._mic_domain = manager  # type: ignore[attr-defined]
+    config._mic_shm_before = fastdds_shm_files()  # type: ignore[attr-defined]
+
+
+def pytest_unconfigure(config: pytest.Config) -> None:
+    manager = getattr(config, "_mic_domain", None)
+    if manager is not None:
+        manager.__exit__(None, None, None)
+
+
+def pytest_report_header(config: pytest.Config) -> str:
+    return f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} (private to this test session)"
+
+
+@pytest.fixture
+def procs(tmp_path: Path) -> Iterator[Processes]:
+    """Start processes with ``procs.start(...)``; all are ended when the test ends."""
+    manager = Processes(tmp_path)
+    try:
+        yield manager
+    finally:
+        manager.stop_all()
+
+
+@pytest.fixture(scope="session")
+def rclpy_context() -> Iterator[Context]:
+    """One rclpy context for the test process, shut down at the end of the session."""
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    try:
+        yield context
+    finally:
+        context.try_shutdown()
+
+
+@pytest.fixture(scope="session", autouse=True)
+def no_leftover_shared_memory(request: pytest.FixtureRequest) -> Iterator[None]:
+    """The suite's processes leave no Fast DDS shared-memory files in /dev/shm."""
+    before = fastdds_shm_files()
+    yield
+    # The test process's own rclpy context is shut down by now (fixture order: it was
+    # requested after this one, so it is torn down first).
+    leftover = fastdds_shm_files() - before
+    if leftover:
+        subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True)
+        pytest.fail(f"Fast DDS shared-memory files left in /dev/shm: {sorted(leftover)}")

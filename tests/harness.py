@@ -1,0 +1,147 @@
+"""Test harness: real processes on a private ROS domain, always cleaned up.
+
+Every process a test starts goes through :class:`Processes`, which ends it (SIGINT, then
+SIGKILL) when the test finishes, pass or fail.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO
+
+from ament_index_python.packages import get_package_prefix
+
+REPO = Path(__file__).resolve().parent.parent
+HELPERS = Path(__file__).resolve().parent / "helpers"
+SHM = Path("/dev/shm")
+
+
+@contextlib.contextmanager
+def private_domain_id(first: int = 20, last: int = 100) -> Iterator[int]:
+    """Reserve a ROS_DOMAIN_ID no other test session on this machine holds (a file lock)."""
+    lock_dir = Path("/tmp/mic_suite_domains")
+    lock_dir.mkdir(exist_ok=True)
+    for domain in range(first, last):
+        handle = (lock_dir / f"{domain}.lock").open("w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        try:
+            yield domain
+        finally:
+            fcntl.flock(handle, fcntl.LOCK_UN)
+            handle.close()
+        return
+    raise RuntimeError(f"no free ROS_DOMAIN_ID in [{first}, {last})")
+
+
+def fastdds_shm_files() -> set[str]:
+    """Names of the Fast DDS shared-memory segments and their semaphores in /dev/shm."""
+    if not SHM.is_dir():
+        return set()
+    return {p.name for p in SHM.iterdir() if "fastrtps" in p.name or "fast_datasharing" in p.name}
+
+
+def executable_path(package: str, executable: str) -> Path:
+    """What ``ros2 run <package> <executable>`` runs: ``<prefix>/lib/<package>/<executable>``."""
+    return Path(get_package_prefix(package)) / "lib" / package / executable
+
+
+@dataclass
+class Proc:
+    """A started process, with its output captured to files."""
+
+    name: str
+    popen: subprocess.Popen[bytes]
+    stdout_path: Path
+    stderr_path: Path
+    _files: list[IO[bytes]] = field(default_factory=list)
+
+    def wait(self, timeout: float) -> int:
+        return self.popen.wait(timeout=timeout)
+
+    @property
+    def returncode(self) -> int | None:
+        return self.popen.poll()
+
+    def stdout(self) -> str:
+        return self.stdout_path.read_text(errors="replace")
+
+    def stderr(self) -> str:
+        return self.stderr_path.read_text(errors="replace")
+
+    def output(self) -> str:
+        return self.stdout() + self.stderr()
+
+    def signal(self, signum: int) -> None:
+        if self.popen.poll() is None:
+            os.killpg(self.popen.pid, signum)
+
+    def wait_for_output(self, text: str, timeout: float) -> bool:
+        """Wait until ``text`` appears in stdout or stderr, or the process exits."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if text in self.output():
+                return True
+            if self.popen.poll() is not None:
+                return text in self.output()
+            time.sleep(0.05)
+        return False
+
+
+class Processes:
+    """Starts processes for one test and ends every one of them afterwards."""
+
+    def __init__(self, workdir: Path) -> None:
+        self.workdir = workdir
+        self.procs: list[Proc] = []
+
+    def start(
+        self,
+        cmd: Sequence[str | os.PathLike[str]],
+        name: str | None = None,
+        env: dict[str, str] | None = None,
+    ) -> Proc:
+        name = name or Path(str(cmd[0])).name
+        index = len(self.procs)
+        out = (self.workdir / f"{index}-{name}.out").open("wb")
+        err = (self.workdir / f"{index}-{name}.err").open("wb")
+        popen = subprocess.Popen(
+            [str(c) for c in cmd],
+            stdout=out,
+            stderr=err,
+            stdin=subprocess.DEVNULL,
+            env={**os.environ, **(env or {})},
+            start_new_session=True,  # own process group: signals reach its children too
+        )
+        proc = Proc(name, popen, Path(out.name), Path(err.name), [out, err])
+        self.procs.append(proc)
+        return proc
+
+    def python(self, script: Path, *args: str, name: str | None = None) -> Proc:
+        return self.start([sys.executable, str(script), *args], name=name or script.stem)
+
+    def stop_all(self, grace: float = 5.0) -> None:
+        for proc in self.procs:
+            proc.signal(signal.SIGINT)
+        deadline = time.monotonic() + grace
+        for proc in self.procs:
+            try:
+                proc.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
+            except subprocess.TimeoutExpired:
+                proc.signal(signal.SIGKILL)
+                proc.popen.wait(timeout=5)
+        for proc in self.procs:
+            for handle in proc._files:
+                handle.close()

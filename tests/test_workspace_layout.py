@@ -1,0 +1,59 @@
+"""What `ros2 run <package> <executable>` relies on, and that every executable starts."""
+
+from __future__ import annotations
+
+import os
+import signal
+
+import pytest
+from ament_index_python.packages import get_package_share_directory
+
+from harness import Processes, executable_path
+
+EXECUTABLES = [
+    ("mic_controller", "mic_node"),
+    ("mic_controller", "mic_record"),
+    ("mic_controller", "mic_analyze"),
+    ("mic_sim_bridge", "sim_node"),
+    ("mic_sim_bridge", "mic_run"),
+]
+
+# Registered, but their job belongs to a later piece of work: they say so and exit 2.
+NOT_YET = {"mic_record", "mic_analyze", "sim_node", "mic_run"}
+
+
+@pytest.mark.parametrize(("package", "executable"), EXECUTABLES)
+def test_ros2_run_finds_the_executable_through_the_ament_index(
+    package: str, executable: str
+) -> None:
+    path = executable_path(package, executable)
+    assert path.is_file(), f"ros2 run {package} {executable} would not find {path}"
+    assert os.access(path, os.X_OK), f"{path} is not executable"
+    share = get_package_share_directory(package)
+    assert os.path.isfile(os.path.join(share, "package.xml"))
+
+
+@pytest.mark.parametrize(("package", "executable"), [pe for pe in EXECUTABLES if pe[1] in NOT_YET])
+def test_unfinished_executables_say_so_and_fail(
+    procs: Processes, package: str, executable: str
+) -> None:
+    proc = procs.start([executable_path(package, executable)])
+    assert proc.wait(timeout=30) == 2
+    assert "not yet available" in proc.stderr()
+    assert "Traceback" not in proc.output()
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
+def test_mic_node_starts_and_exits_cleanly_on_a_signal(procs: Processes, signum: int) -> None:
+    proc = procs.start([executable_path("mic_controller", "mic_node")])
+    assert proc.wait_for_output("[mic_node]", timeout=30), proc.output()
+    assert proc.returncode is None, f"mic_node exited early:\n{proc.output()}"
+    proc.signal(signum)
+    assert proc.wait(timeout=15) == 0, proc.output()
+    assert "Traceback" not in proc.output()
+
+
+def test_package_shares_hold_their_config() -> None:
+    share = get_package_share_directory("mic_sim_bridge")
+    assert os.path.isfile(os.path.join(share, "config", "urdf", "prismatic_1dof.urdf"))

@@ -1,0 +1,23 @@
+"""The ROS-free core of the MIC suite: numpy (and Pinocchio) in, numpy out.
+
+One concept per module, after Sec. III of Moosavian & Papadopoulos (IROS 1998):
+
+- :mod:`.validation`        -- argument checks with errors that name the argument and value
+- :mod:`.spatial`           -- rotations, rotation vectors, pose and twist errors on SE(3)
+- :mod:`.impedance`         -- the designated impedance (M_des, k_d, k_p), Eq. 5 and 14
+- :mod:`.grasp`             -- grasp matrix G (Eq. 4b), weighted pseudoinverse G# (Eq. 9),
+                               null-space projector and internal wrenches (Eq. 11)
+- :mod:`.object_dynamics`   -- the rigid object, Eq. 4a
+- :mod:`.trajectory`        -- desired object motion, and the end-effector motion the grasp
+                               constraint implies (Eq. 16)
+- :mod:`.arm_model`         -- task-space arm dynamics through Pinocchio, Eq. 1-2
+- :mod:`.estimator`         -- contact-force estimation, Eq. 18-21
+- :mod:`.saturation`        -- effort limits
+- :mod:`.laws`              -- the MIC law (Eq. 10-15), the OIC law and a per-arm impedance
+                               baseline, behind one interface
+
+Conventions: every vector is expressed in the world frame unless its name says otherwise;
+twists are (linear [m/s], angular [rad/s]) with world-frame angular velocity (no Euler
+rates, so the paper's S_obj singularities of Eq. 7 do not exist here); wrenches are
+(force [N], moment [N m]); errors are desired minus measured.
+"""

@@ -2,7 +2,9 @@
 <!-- The controller's view of the paper's Sec. IV arm: one rigid prismatic joint along the
      world x axis carrying the manipulator and end-effector masses, m1 + m2 = 120 kg
      (the k1/b1 flexibility between them is invisible to the controller). The end-effector
-     frame "ee" is where the k2 spring (the object/RCC/force-sensor flexibility) attaches. -->
+     frame "ee" is 0.1 m ahead of the joint coordinate (the paper's free length of k1, so that
+     under the controller's rigid view ee = x2 = x1 + 0.1 m); the k2 spring (the object/RCC/
+     force-sensor flexibility) attaches there. -->
 <robot name="prismatic_1dof">
   <link name="base"/>
   <link name="carriage">
@@ -23,6 +25,6 @@
   <joint name="ee_fixed" type="fixed">
     <parent link="carriage"/>
     <child link="ee"/>
-    <origin xyz="0 0 0" rpy="0 0 0"/>
+    <origin xyz="0.1 0 0" rpy="0 0 0"/>
   </joint>
 </robot>

@@ -116,14 +116,20 @@ class ArmModel:
         self._index = np.array([model.joints[model.getJointId(n)].idx_v for n in names])
         if not model.existFrame(ee_frame):
             frames = [str(f.name) for f in model.frames]
-            raise ValueError(f"ee_frame: {ee_frame!r} is not a frame of {path.name} (frames: {frames})")
+            raise ValueError(
+                f"ee_frame: {ee_frame!r} is not a frame of {path.name} (frames: {frames})"
+            )
         self.ee_frame = ee_frame
         self._frame_id = model.getFrameId(ee_frame)
         self.base_position = (
-            np.zeros(3) if base_position is None else as_finite_array("base_position", base_position, (3,))
+            np.zeros(3)
+            if base_position is None
+            else as_finite_array("base_position", base_position, (3,))
         )
         self.base_rotation = (
-            np.eye(3) if base_rotation is None else as_finite_array("base_rotation", base_rotation, (3, 3))
+            np.eye(3)
+            if base_rotation is None
+            else as_finite_array("base_rotation", base_rotation, (3, 3))
         )
         if not np.allclose(self.base_rotation @ self.base_rotation.T, np.eye(3), atol=1e-6):
             raise ValueError("base_rotation must be a rotation matrix")
@@ -131,12 +137,18 @@ class ArmModel:
         model.gravity.linear = self.base_rotation.T @ gravity
         axes = list(range(6)) if task_axes is None else [int(a) for a in task_axes]
         if not axes or any(a < 0 or a > 5 for a in axes) or len(set(axes)) != len(axes):
-            raise ValueError(f"task_axes must be distinct indices in 0..5, got {list(task_axes or [])}")
+            raise ValueError(
+                f"task_axes must be distinct indices in 0..5, got {list(task_axes or [])}"
+            )
         self.task_axes = np.array(axes)
         self.nv = model.nv
         self.effort_limits = np.asarray(model.effortLimit, dtype=np.float64)[self._index].copy()
-        self.position_lower = np.asarray(model.lowerPositionLimit, dtype=np.float64)[self._index].copy()
-        self.position_upper = np.asarray(model.upperPositionLimit, dtype=np.float64)[self._index].copy()
+        self.position_lower = np.asarray(model.lowerPositionLimit, dtype=np.float64)[
+            self._index
+        ].copy()
+        self.position_upper = np.asarray(model.upperPositionLimit, dtype=np.float64)[
+            self._index
+        ].copy()
         self.rest_q = (
             np.zeros(self.nv) if rest_q is None else as_finite_array("rest_q", rest_q, (self.nv,))
         )
@@ -210,7 +222,10 @@ class ArmModel:
         J_t = terms.task_jacobian
         tau = J_t.T @ task_wrench_world[self.task_axes]
         if self.nv > self.n_task and (self.posture_stiffness > 0.0 or self.posture_damping > 0.0):
-            tau0 = -self.posture_stiffness * (terms.q - self.rest_q) - self.posture_damping * terms.qdot
+            tau0 = (
+                -self.posture_stiffness * (terms.q - self.rest_q)
+                - self.posture_damping * terms.qdot
+            )
             J_bar = terms.mass_matrix_inv @ J_t.T @ terms.task_inertia
             tau = tau + tau0 - J_t.T @ (J_bar.T @ tau0)
         return np.asarray(tau, dtype=np.float64)
@@ -218,9 +233,8 @@ class ArmModel:
     def gravity_torque(self, q: ArrayLike) -> FloatArray:
         """g(q) [N m], command order."""
         qp = self._to_pinocchio(as_finite_array("q", q, (self.nv,)), self._q)
-        return np.asarray(pin.computeGeneralizedGravity(self.model, self.data, qp), dtype=np.float64)[
-            self._index
-        ].copy()
+        gravity = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, qp), np.float64)
+        return np.array(gravity[self._index], dtype=np.float64)
 
 
 def damped_inverse(A: FloatArray) -> tuple[FloatArray, float]:
@@ -235,7 +249,9 @@ def damped_inverse(A: FloatArray) -> tuple[FloatArray, float]:
     """
     diag = np.diag(A).copy()
     if not np.all(np.isfinite(A)) or diag.max() <= 0.0:
-        raise ValueError(f"J H^-1 J^T must be finite, positive semidefinite and non-zero, got diagonal {diag}")
+        raise ValueError(
+            f"J H^-1 J^T must be finite, positive semidefinite and non-zero, got diagonal {diag}"
+        )
     # A task direction the arm cannot move at all has a zero diagonal: scale it like the rest.
     diag = np.maximum(diag, 1e-12 * diag.max())
     scale = 1.0 / np.sqrt(diag)

@@ -57,7 +57,7 @@ class GraspDistribution:
 
     @property
     def n_grasps(self) -> int:
-        return self.G.shape[1] // 6
+        return int(self.G.shape[1]) // 6
 
     @property
     def regularized(self) -> bool:
@@ -125,7 +125,9 @@ def squeeze_wrenches(
     wrenches = np.zeros(6 * p.shape[0])
     for (i, j), tension in zip(pairs, t, strict=True):
         if not (0 <= i < p.shape[0] and 0 <= j < p.shape[0]) or i == j:
-            raise ValueError(f"squeeze pair ({i}, {j}) must name two distinct grasps of {p.shape[0]}")
+            raise ValueError(
+                f"squeeze pair ({i}, {j}) must name two distinct grasps of {p.shape[0]}"
+            )
         line = p[j] - p[i]
         length = float(np.linalg.norm(line))
         if length < 1e-9:

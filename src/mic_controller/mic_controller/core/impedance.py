@@ -36,7 +36,7 @@ class ImpedanceGains:
         m = as_spd_matrix("m_des", m_des, size)
         d = as_spd_matrix("k_d", k_d, size, allow_semidefinite=True)
         k = as_spd_matrix("k_p", k_p, size, allow_semidefinite=True)
-        return cls(m, d, k, np.linalg.inv(m))
+        return cls(m, d, k, np.asarray(np.linalg.inv(m), dtype=np.float64))
 
     def commanded_acceleration(
         self,
@@ -51,7 +51,8 @@ class ImpedanceGains:
         M_des e'' + k_d e' + k_p e = -F_c.
         """
         return np.asarray(
-            accel_des + self.m_des_inv @ (self.k_d @ error_rate + self.k_p @ error + contact_wrench),
+            accel_des
+            + self.m_des_inv @ (self.k_d @ error_rate + self.k_p @ error + contact_wrench),
             dtype=np.float64,
         )
 

@@ -7,6 +7,7 @@ acceleration are the path parameter's derivatives times that axis.
 
 from __future__ import annotations
 
+import itertools
 import math
 from dataclasses import dataclass
 from typing import Protocol
@@ -82,7 +83,13 @@ class _Segment:
 
     def at(self, s: float, ds: float, dds: float) -> RigidMotion:
         return _interpolated(
-            self.start_position, self.start_rotation, self.delta_position, self.delta_rotvec, s, ds, dds
+            self.start_position,
+            self.start_rotation,
+            self.delta_position,
+            self.delta_rotvec,
+            s,
+            ds,
+            dds,
         )
 
 
@@ -175,7 +182,7 @@ class Piecewise:
         if not pieces:
             raise ValueError("a trajectory sequence needs at least one piece")
         starts = [float(t) for t, _ in pieces]
-        if any(b <= a for a, b in zip(starts, starts[1:], strict=False)):
+        if any(b <= a for a, b in itertools.pairwise(starts)):
             raise ValueError(f"sequence start times must increase, got {starts}")
         self._starts = starts
         self._pieces = [piece for _, piece in pieces]

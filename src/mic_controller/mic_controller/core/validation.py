@@ -8,14 +8,21 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
+BoolArray = NDArray[np.bool_]
 
 
 def _describe(value: Any) -> str:
-    text = np.array2string(np.asarray(value), precision=4, threshold=12) if np.ndim(value) else repr(value)
+    text = (
+        np.array2string(np.asarray(value), precision=4, threshold=12)
+        if np.ndim(value)
+        else repr(value)
+    )
     return text if len(text) < 200 else text[:197] + "..."
 
 
-def as_finite_array(name: str, value: ArrayLike, shape: tuple[int, ...] | None = None) -> FloatArray:
+def as_finite_array(
+    name: str, value: ArrayLike, shape: tuple[int, ...] | None = None
+) -> FloatArray:
     """``value`` as a float64 array, checked to be finite and (optionally) of ``shape``.
 
     A ``-1`` in ``shape`` accepts any length along that axis.
@@ -47,7 +54,9 @@ def as_positive(name: str, value: float, allow_zero: bool = False) -> float:
     return number
 
 
-def as_spd_matrix(name: str, value: ArrayLike, size: int, allow_semidefinite: bool = False) -> FloatArray:
+def as_spd_matrix(
+    name: str, value: ArrayLike, size: int, allow_semidefinite: bool = False
+) -> FloatArray:
     """A ``size`` x ``size`` symmetric positive-(semi)definite matrix.
 
     A scalar means that multiple of the identity; a vector of length ``size`` the diagonal.
@@ -60,7 +69,9 @@ def as_spd_matrix(name: str, value: ArrayLike, size: int, allow_semidefinite: bo
             raise ValueError(f"{name} diagonal must have {size} entries, got {array.shape[0]}")
         array = np.diag(array)
     elif array.shape != (size, size):
-        raise ValueError(f"{name} must be a scalar, a {size}-vector or {size}x{size}, got shape {array.shape}")
+        raise ValueError(
+            f"{name} must be a scalar, a {size}-vector or {size}x{size}, got shape {array.shape}"
+        )
     if not np.allclose(array, array.T, rtol=1e-9, atol=1e-12):
         raise ValueError(f"{name} must be symmetric, got {_describe(array)}")
     eigenvalues = np.linalg.eigvalsh(array)

@@ -1,0 +1,181 @@
+"""Contact-force estimation (paper Eq. 18-21).
+
+Eq. 18 solved for the contact wrench, with the measured end-effector wrenches:
+
+    F_c_hat = M x_hat'' + F_w - F_o - G F_e,meas                                  (Eq. 21)
+
+The object acceleration x_hat'' is what the modes differ in:
+
+- ``fd1``: first backward difference of the measured twist, (x'_t - x'_{t-dt}) / dt
+  (Eq. 20, first form);
+- ``fd2``: second difference of the measured pose, (x_t - 2 x_{t-dt} + x_{t-2dt}) / dt^2
+  (Eq. 20, second form; orientation through rotation vectors of successive rotations);
+- ``fd3``: the second-order backward difference of the twist,
+  (3 x'_t - 4 x'_{t-dt} + x'_{t-2dt}) / (2 dt), the "higher order" the paper mentions;
+- ``desired``: the desired acceleration x_des'' (what OIC implementations used);
+- ``commanded``: the last commanded acceleration of Eq. 19;
+- ``exact``: no estimate: the true contact wrench is given (the paper's Sec. IV simulations).
+
+Any mode but ``exact`` can be followed by a Butterworth low-pass filter (scipy) on the
+estimate.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass
+from enum import StrEnum
+
+import numpy as np
+from scipy import signal
+
+from mic_controller.core.object_dynamics import RigidObject
+from mic_controller.core.spatial import rotation_vector
+from mic_controller.core.validation import FloatArray, as_positive
+
+
+class EstimatorMode(StrEnum):
+    EXACT = "exact"
+    FD1 = "fd1"
+    FD2 = "fd2"
+    FD3 = "fd3"
+    DESIRED = "desired"
+    COMMANDED = "commanded"
+
+    @classmethod
+    def parse(cls, name: str) -> EstimatorMode:
+        try:
+            return cls(name)
+        except ValueError:
+            choices = ", ".join(m.value for m in cls)
+            raise ValueError(f"estimator mode must be one of {choices}, got {name!r}") from None
+
+
+@dataclass(frozen=True)
+class ObjectSample:
+    """One measurement of the object: time [s], position [m], rotation, twist (6, world)."""
+
+    t: float
+    position: FloatArray
+    rotation: FloatArray
+    twist: FloatArray
+
+
+class LowPass:
+    """A streaming Butterworth low-pass over a vector signal (scipy's design, second-order sections)."""
+
+    def __init__(self, cutoff_hz: float, sample_rate_hz: float, order: int, size: int) -> None:
+        as_positive("filter cutoff_hz", cutoff_hz)
+        as_positive("filter sample_rate_hz", sample_rate_hz)
+        if cutoff_hz >= 0.5 * sample_rate_hz:
+            raise ValueError(
+                f"filter cutoff_hz must be below half the sample rate ({0.5 * sample_rate_hz} Hz), got {cutoff_hz}"
+            )
+        if order < 1:
+            raise ValueError(f"filter order must be >= 1, got {order}")
+        self._sos = signal.butter(order, cutoff_hz, fs=sample_rate_hz, output="sos")
+        self._zi_unit = signal.sosfilt_zi(self._sos)  # steady state for a unit step
+        self._zi: FloatArray | None = None
+        self._size = size
+
+    def __call__(self, x: FloatArray) -> FloatArray:
+        if self._zi is None:  # start in steady state at the first sample: no start-up transient
+            self._zi = self._zi_unit[:, :, None] * x[None, None, :]
+        y, self._zi = signal.sosfilt(self._sos, x[None, :], axis=0, zi=self._zi)
+        return np.asarray(y[0], dtype=np.float64)
+
+
+class ContactEstimator:
+    """F_c_hat of Eq. 21 from the object's measured motion and the end-effector wrenches.
+
+    Call :meth:`estimate` once per control tick, in time order. Until a mode has the samples
+    it needs (the first tick or two), the acceleration estimate is zero.
+    """
+
+    def __init__(
+        self,
+        obj: RigidObject,
+        mode: EstimatorMode | str = EstimatorMode.FD1,
+        filter_cutoff_hz: float | None = None,
+        filter_order: int = 2,
+        sample_rate_hz: float = 1000.0,
+    ) -> None:
+        self.object = obj
+        self.mode = EstimatorMode.parse(mode.value if isinstance(mode, EstimatorMode) else mode)
+        self._history: deque[ObjectSample] = deque(maxlen=3)
+        self._filter = (
+            None
+            if filter_cutoff_hz is None or self.mode is EstimatorMode.EXACT
+            else LowPass(filter_cutoff_hz, sample_rate_hz, filter_order, 6)
+        )
+        self.last_acceleration = np.zeros(6)
+
+    def reset(self) -> None:
+        self._history.clear()
+        self.last_acceleration = np.zeros(6)
+
+    def acceleration_estimate(
+        self,
+        sample: ObjectSample,
+        accel_desired: FloatArray,
+        accel_commanded_last: FloatArray,
+    ) -> FloatArray:
+        """x_hat'' by the selected mode (the estimator's history is updated with ``sample``)."""
+        history = self._history
+        if history and sample.t <= history[-1].t:
+            history.clear()  # time went backwards (restart): the differences are meaningless
+        history.append(sample)
+        mode = self.mode
+        if mode is EstimatorMode.DESIRED:
+            return np.array(accel_desired, dtype=np.float64)
+        if mode is EstimatorMode.COMMANDED:
+            return np.array(accel_commanded_last, dtype=np.float64)
+        if mode is EstimatorMode.FD1 and len(history) >= 2:
+            s0, s1 = history[-2], history[-1]
+            return (s1.twist - s0.twist) / (s1.t - s0.t)  # Eq. 20, first form
+        if mode is EstimatorMode.FD3 and len(history) >= 3:
+            s0, s1, s2 = history
+            dt = 0.5 * (s2.t - s0.t)
+            return (3.0 * s2.twist - 4.0 * s1.twist + s0.twist) / (2.0 * dt)
+        if mode is EstimatorMode.FD2 and len(history) >= 3:
+            s0, s1, s2 = history  # Eq. 20, second form
+            dt_a, dt_b = s1.t - s0.t, s2.t - s1.t
+            accel = np.empty(6)
+            accel[:3] = (
+                (s2.position - s1.position) / dt_b - (s1.position - s0.position) / dt_a
+            ) / (0.5 * (dt_a + dt_b))
+            # Angular velocities from successive rotations (world frame), then their difference.
+            w_a = rotation_vector(s1.rotation @ s0.rotation.T) / dt_a
+            w_b = rotation_vector(s2.rotation @ s1.rotation.T) / dt_b
+            accel[3:] = (w_b - w_a) / (0.5 * (dt_a + dt_b))
+            return accel
+        return np.zeros(6)
+
+    def estimate(
+        self,
+        sample: ObjectSample,
+        ee_wrench_net: FloatArray,
+        accel_desired: FloatArray,
+        accel_commanded_last: FloatArray,
+        contact_wrench_exact: FloatArray | None = None,
+    ) -> FloatArray:
+        """F_c_hat [N, N m] at the centre of mass, world frame (Eq. 21).
+
+        ``ee_wrench_net`` is G F_e,meas: the net wrench the end-effectors apply at the centre
+        of mass, from the wrist force sensors. In ``exact`` mode ``contact_wrench_exact`` is
+        returned as it is (it must be given).
+        """
+        if self.mode is EstimatorMode.EXACT:
+            if contact_wrench_exact is None:
+                raise ValueError("estimator mode 'exact' needs contact_wrench_exact, got None")
+            self._history.append(sample)
+            return np.array(contact_wrench_exact, dtype=np.float64)
+        accel = self.acceleration_estimate(sample, accel_desired, accel_commanded_last)
+        self.last_acceleration = accel
+        obj = self.object
+        M = obj.mass_matrix(sample.rotation)
+        F_w = obj.nonlinear_wrench(sample.rotation, sample.twist[3:])
+        wrench = M @ accel + F_w - obj.gravity_wrench() - ee_wrench_net  # Eq. 21
+        if self._filter is not None:
+            wrench = self._filter(wrench)
+        return np.asarray(wrench, dtype=np.float64)

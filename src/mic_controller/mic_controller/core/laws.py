@@ -1,0 +1,311 @@
+"""The control laws behind one interface: MIC (Eq. 10-15), OIC, and a per-arm impedance baseline.
+
+Every law first computes, at the object level (shared code, Eq. 10-12):
+
+    a_obj   = x_des'' + M_des^-1 (k_d e' + k_p e + F_c_hat)             (bracket of Eq. 10)
+    w_req   = M a_obj + F_w - F_c_hat - F_o                            (braces of Eq. 10)
+    F_e,req = G# w_req + (1 - G# G) F_int                              (Eq. 11)
+    Q_f(i)  = F_e,req(i)                                               (Eq. 12)
+
+and they differ only in the motion part Q_m(i) of Q(i) = Q_m(i) + Q_f(i) (Eq. 3b):
+
+- MIC (Eq. 15b): the same impedance on every end-effector, its desired motion from the
+  object's through the grasp constraint (Eq. 16), its pose from forward kinematics of the
+  measured joints:  Q_m(i) = H~(i) [x~_des(i)'' + M_des^-1 (k_d e~(i)' + k_p e~(i)) + T(r_i) M_des^-1 F_c_hat] + C~(i).
+  T(r) = [[1, -[r]x], [0, 1]] carries the object's compliant response to F_c_hat to the grasp
+  point by rigid-body kinematics; in the paper's 1-DOF case it is 1, i.e. Eq. 15b verbatim.
+- OIC (Schneider & Cannon): the impedance at the object level only; each end-effector's
+  acceleration follows from a_obj through the grasp kinematics at the measured object state,
+  with no end-effector feedback: Q_m(i) = H~(i) (a_obj + alpha x r + w x (w x r), alpha) + C~(i).
+- impedance: a standard impedance at each end-effector on its share of the trajectory, no
+  object inertia or velocity compensation and no contact-force feedback; the object's weight is
+  shared statically: w_req = -F_o.
+
+Joint efforts are tau(i) = J(i)^T Q(i) (plus the null-space posture torque of redundant arms),
+clipped to the arm's effort limits.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from enum import StrEnum
+
+import numpy as np
+from numpy.typing import ArrayLike
+
+from mic_controller.core.arm_model import ArmModel, ArmTerms
+from mic_controller.core.estimator import ContactEstimator, ObjectSample
+from mic_controller.core.grasp import (
+    GraspDistribution,
+    grasp_matrix,
+    squeeze_wrenches,
+    weighted_pseudoinverse,
+)
+from mic_controller.core.impedance import ImpedanceGains
+from mic_controller.core.object_dynamics import RigidObject
+from mic_controller.core.saturation import saturate
+from mic_controller.core.spatial import pose_error, skew
+from mic_controller.core.trajectory import RigidMotion, grasp_point_motion
+from mic_controller.core.validation import BoolArray, FloatArray, as_finite_array
+
+
+class Law(StrEnum):
+    MIC = "mic"
+    OIC = "oic"
+    IMPEDANCE = "impedance"
+
+    @classmethod
+    def parse(cls, name: str) -> Law:
+        try:
+            return cls(name)
+        except ValueError:
+            choices = ", ".join(m.value for m in cls)
+            raise ValueError(f"law must be one of {choices}, got {name!r}") from None
+
+
+@dataclass(frozen=True)
+class Grasp:
+    """Where an end-effector holds the object, in the object's body frame.
+
+    r_com_to_grasp_body [m]: the grasp point from the centre of mass; rotation_object_to_grasp:
+    the end-effector frame's orientation relative to the object frame when grasped.
+    """
+
+    r_com_to_grasp_body: FloatArray
+    rotation_object_to_grasp: FloatArray
+
+    @classmethod
+    def create(
+        cls, r_com_to_grasp_body: ArrayLike, rotation_object_to_grasp: ArrayLike | None = None
+    ) -> Grasp:
+        r = as_finite_array("r_com_to_grasp_body", r_com_to_grasp_body, (3,))
+        R = (
+            np.eye(3)
+            if rotation_object_to_grasp is None
+            else as_finite_array("rotation_object_to_grasp", rotation_object_to_grasp, (3, 3))
+        )
+        return cls(r, R)
+
+
+@dataclass(frozen=True)
+class SqueezeSetpoint:
+    """Internal force setpoint: squeeze force [N] (> 0 compresses) between grasp pairs (Eq. 11)."""
+
+    pairs: tuple[tuple[int, int], ...] = ()
+    forces: tuple[float, ...] = ()
+
+
+@dataclass(frozen=True)
+class ObjectState:
+    """Measured object: centre-of-mass position [m], rotation (world from body), twist (6)."""
+
+    position: FloatArray
+    rotation: FloatArray
+    twist: FloatArray
+
+
+@dataclass(frozen=True)
+class ArmState:
+    """Measured arm: joints (command order) and the wrist sensor's wrench.
+
+    ``wrench_on_object`` [N, N m]: the wrench this end-effector applies on the object, at its
+    grasp point, world frame.
+    """
+
+    q: FloatArray
+    qdot: FloatArray
+    wrench_on_object: FloatArray
+
+
+@dataclass(frozen=True)
+class ControllerInput:
+    """One tick's measurements and references. ``t`` [s] is the sensor time."""
+
+    t: float
+    object: ObjectState
+    arms: Sequence[ArmState]
+    desired: RigidMotion
+    contact_wrench_exact: FloatArray | None = None
+
+
+@dataclass
+class Diagnostics:
+    """What a tick computed, for /mic/state. Arrays per arm are stacked along axis 0."""
+
+    object_error: FloatArray
+    object_error_rate: FloatArray
+    object_accel_commanded: FloatArray
+    contact_wrench_estimated: FloatArray
+    object_wrench_required: FloatArray
+    ee_wrench_required: FloatArray
+    ee_wrench_internal: FloatArray
+    ee_error: FloatArray
+    ee_error_rate: FloatArray
+    jacobian_damping: FloatArray
+    grasp_condition_number: float
+    grasp_regularization: float
+
+    @property
+    def grasp_regularized(self) -> bool:
+        return self.grasp_regularization > 0.0
+
+    @property
+    def jacobian_damped(self) -> bool:
+        return bool(np.any(self.jacobian_damping > 0.0))
+
+
+@dataclass
+class ControlOutput:
+    """Joint efforts per arm (after saturation), what the law asked for, and which joints clipped."""
+
+    efforts: list[FloatArray]
+    efforts_unsaturated: list[FloatArray]
+    saturated: list[BoolArray]
+    diagnostics: Diagnostics
+
+    @property
+    def any_saturated(self) -> bool:
+        return any(bool(s.any()) for s in self.saturated)
+
+
+class NonFiniteEffortError(ValueError):
+    """The law produced a NaN or Inf effort; it must never reach a robot."""
+
+
+@dataclass
+class CooperativeController:
+    """n arms, one rigid object, one law. Call :meth:`step` once per control tick."""
+
+    arms: Sequence[ArmModel]
+    obj: RigidObject
+    grasps: Sequence[Grasp]
+    object_gains: ImpedanceGains
+    ee_gains: ImpedanceGains
+    estimator: ContactEstimator
+    law: Law = Law.MIC
+    weight: FloatArray | None = None
+    squeeze: SqueezeSetpoint = field(default_factory=SqueezeSetpoint)
+    _accel_commanded_last: FloatArray = field(default_factory=lambda: np.zeros(6), repr=False)
+
+    def __post_init__(self) -> None:
+        if len(self.arms) != len(self.grasps) or not self.arms:
+            raise ValueError(
+                f"need one grasp per arm and at least one arm, got {len(self.arms)} arms, {len(self.grasps)} grasps"
+            )
+        if len(self.squeeze.pairs) != len(self.squeeze.forces):
+            raise ValueError("squeeze: one force per pair")
+        self.law = Law.parse(self.law.value if isinstance(self.law, Law) else self.law)
+
+    def reset(self) -> None:
+        self.estimator.reset()
+        self._accel_commanded_last = np.zeros(6)
+
+    def distribution(self, rotation: FloatArray) -> tuple[FloatArray, GraspDistribution]:
+        """World-frame r_e(i) (n x 3) and the grasp distribution at object rotation ``rotation``."""
+        r = np.array([rotation @ g.r_com_to_grasp_body for g in self.grasps])
+        return r, weighted_pseudoinverse(grasp_matrix(r), self.weight)
+
+    def step(self, inp: ControllerInput) -> ControlOutput:
+        if len(inp.arms) != len(self.arms):
+            raise ValueError(f"arms: expected {len(self.arms)} arm states, got {len(inp.arms)}")
+        n = len(self.arms)
+        obj, des, gains = inp.object, inp.desired, self.object_gains
+        r, dist = self.distribution(obj.rotation)
+
+        # Contact force estimate (Eq. 18-21), from the wrist sensors' net wrench G F_e,meas.
+        F_e_meas = np.concatenate([a.wrench_on_object for a in inp.arms])
+        sample = ObjectSample(inp.t, obj.position, obj.rotation, obj.twist)
+        F_c_hat = self.estimator.estimate(
+            sample,
+            dist.G @ F_e_meas,
+            des.accel,
+            self._accel_commanded_last,
+            inp.contact_wrench_exact,
+        )
+
+        # Object level (Eq. 5, 10-12), shared by every law.
+        e = pose_error(des.position, des.rotation, obj.position, obj.rotation)
+        e_rate = des.twist - obj.twist
+        a_obj = gains.commanded_acceleration(des.accel, e, e_rate, F_c_hat)  # Eq. 19
+        self._accel_commanded_last = a_obj
+        if self.law is Law.IMPEDANCE:
+            w_req = -self.obj.gravity_wrench()
+        else:
+            M = self.obj.mass_matrix(obj.rotation)
+            F_w = self.obj.nonlinear_wrench(obj.rotation, obj.twist[3:])
+            w_req = M @ a_obj + F_w - F_c_hat - self.obj.gravity_wrench()
+        F_int = None
+        if self.squeeze.pairs:
+            F_int = squeeze_wrenches(obj.position + r, self.squeeze.pairs, self.squeeze.forces)
+        F_e_req = dist.required_end_effector_wrenches(w_req, F_int).reshape(n, 6)
+        F_e_int = (np.zeros(6 * n) if F_int is None else dist.null_projector @ F_int).reshape(n, 6)
+
+        # Motion part per arm: the only place the laws differ.
+        ee_error = np.zeros((n, 6))
+        ee_error_rate = np.zeros((n, 6))
+        damping = np.zeros(n)
+        efforts: list[FloatArray] = []
+        raw: list[FloatArray] = []
+        clipped: list[BoolArray] = []
+        compliance = gains.m_des_inv @ F_c_hat
+        for i, (arm, grasp, state) in enumerate(zip(self.arms, self.grasps, inp.arms, strict=True)):
+            terms = arm.compute(state.q, state.qdot)
+            damping[i] = terms.damping
+            if self.law is Law.OIC:
+                w, alpha = obj.twist[3:], a_obj[3:]
+                a_ee = np.concatenate(
+                    [a_obj[:3] + np.cross(alpha, r[i]) + np.cross(w, np.cross(w, r[i])), alpha]
+                )
+            else:
+                ee_des = grasp_point_motion(
+                    des, grasp.r_com_to_grasp_body, grasp.rotation_object_to_grasp
+                )
+                ee_error[i] = pose_error(
+                    ee_des.position, ee_des.rotation, terms.position, terms.rotation
+                )
+                ee_error_rate[i] = ee_des.twist - terms.twist
+                a_ee = self.ee_gains.commanded_acceleration(
+                    ee_des.accel, ee_error[i], ee_error_rate[i], np.zeros(6)
+                )
+                if self.law is Law.MIC:  # the object's compliant response, at the grasp point
+                    a_ee = a_ee + _transport_twist(compliance, r[i])
+            tau = arm.joint_efforts(terms, self._task_wrench(arm, terms, a_ee) + F_e_req[i])
+            if not np.all(np.isfinite(tau)):
+                raise NonFiniteEffortError(
+                    f"arm {i}: the {self.law.value} law produced a non-finite effort {tau}"
+                )
+            tau_sat, mask = saturate(tau, arm.effort_limits)
+            efforts.append(tau_sat)
+            raw.append(tau)
+            clipped.append(mask)
+
+        diagnostics = Diagnostics(
+            object_error=e,
+            object_error_rate=e_rate,
+            object_accel_commanded=a_obj,
+            contact_wrench_estimated=F_c_hat,
+            object_wrench_required=w_req,
+            ee_wrench_required=F_e_req,
+            ee_wrench_internal=F_e_int,
+            ee_error=ee_error,
+            ee_error_rate=ee_error_rate,
+            jacobian_damping=damping,
+            grasp_condition_number=dist.condition_number,
+            grasp_regularization=dist.regularization,
+        )
+        return ControlOutput(efforts, raw, clipped, diagnostics)
+
+    @staticmethod
+    def _task_wrench(arm: ArmModel, terms: ArmTerms, accel_world: FloatArray) -> FloatArray:
+        """Q_m = H~ x~_cmd'' + C~ in the arm's task axes, as a full 6-vector (zeros elsewhere)."""
+        Q = np.zeros(6)
+        Q[arm.task_axes] = terms.task_inertia @ accel_world[arm.task_axes] + terms.task_bias
+        return Q
+
+
+def _transport_twist(twist_com: FloatArray, r: FloatArray) -> FloatArray:
+    """T(r) twist: a twist (or acceleration increment) at the centre of mass, at point r [m]."""
+    out = twist_com.copy()
+    out[:3] = twist_com[:3] - skew(r) @ twist_com[3:]
+    return out

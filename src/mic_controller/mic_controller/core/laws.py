@@ -210,11 +210,20 @@ class CooperativeController:
         if len(inp.arms) != len(self.arms):
             raise ValueError(f"arms: expected {len(self.arms)} arm states, got {len(inp.arms)}")
         n = len(self.arms)
-        obj, des, gains = inp.object, inp.desired, self.object_gains
+        obj, des, gains = _checked_object(inp.object), inp.desired, self.object_gains
+        if not np.isfinite(inp.t):
+            raise ValueError(f"t must be finite, got {inp.t!r}")
         r, dist = self.distribution(obj.rotation)
 
         # Contact force estimate (Eq. 18-21), from the wrist sensors' net wrench G F_e,meas.
-        F_e_meas = np.concatenate([a.wrench_on_object for a in inp.arms])
+        F_e_meas = np.concatenate(
+            [
+                as_finite_array(f"arms[{i}].wrench_on_object", a.wrench_on_object, (6,))
+                for i, a in enumerate(inp.arms)
+            ]
+        )
+        if inp.contact_wrench_exact is not None:
+            as_finite_array("contact_wrench_exact", inp.contact_wrench_exact, (6,))
         sample = ObjectSample(inp.t, obj.position, obj.rotation, obj.twist)
         F_c_hat = self.estimator.estimate(
             sample,
@@ -250,7 +259,10 @@ class CooperativeController:
         clipped: list[BoolArray] = []
         compliance = gains.m_des_inv @ F_c_hat
         for i, (arm, grasp, state) in enumerate(zip(self.arms, self.grasps, inp.arms, strict=True)):
-            terms = arm.compute(state.q, state.qdot)
+            try:
+                terms = arm.compute(state.q, state.qdot)
+            except ValueError as exc:
+                raise ValueError(f"arms[{i}]: {exc}") from exc
             damping[i] = terms.damping
             if self.law is Law.OIC:
                 w, alpha = obj.twist[3:], a_obj[3:]
@@ -302,6 +314,16 @@ class CooperativeController:
         Q = np.zeros(6)
         Q[arm.task_axes] = terms.task_inertia @ accel_world[arm.task_axes] + terms.task_bias
         return Q
+
+
+def _checked_object(state: ObjectState) -> ObjectState:
+    """The measured object state, checked: finite, right shapes, a proper rotation."""
+    position = as_finite_array("object.position", state.position, (3,))
+    rotation = as_finite_array("object.rotation", state.rotation, (3, 3))
+    twist = as_finite_array("object.twist", state.twist, (6,))
+    if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6):
+        raise ValueError(f"object.rotation must be a rotation matrix, got {rotation.tolist()}")
+    return ObjectState(position, rotation, twist)
 
 
 def _transport_twist(twist_com: FloatArray, r: FloatArray) -> FloatArray:

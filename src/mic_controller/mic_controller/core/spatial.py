@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 import pinocchio as pin
+from numpy.typing import ArrayLike
 
 from mic_controller.core.validation import FloatArray, as_finite_array
 
@@ -49,7 +50,7 @@ def rotation_vector(rotation: FloatArray) -> FloatArray:
     return np.asarray(pin.log3(rotation), dtype=np.float64)
 
 
-def rotation_from_vector(rotation_vec: FloatArray) -> FloatArray:
+def rotation_from_vector(rotation_vec: ArrayLike) -> FloatArray:
     """The rotation matrix of a rotation vector [rad]: SO(3) exp."""
     return np.asarray(pin.exp3(np.asarray(rotation_vec, dtype=np.float64)), dtype=np.float64)
 

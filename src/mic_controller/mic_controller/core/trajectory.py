@@ -109,7 +109,7 @@ class HeldPose:
 
 
 class ExponentialApproach:
-    """x_des(t) = goal + (start - goal) exp(-(t - t0) / tau) for t >= t0 (start before t0).
+    """x_des(t) = goal + (start - goal) exp(-(t - t0) / tau) for t >= t0 (at rest at start before t0).
 
     The paper's case study (Sec. IV) uses x3_des = 1 - e^-t: start 0, goal 1 m, tau = 1 s.
     """
@@ -134,7 +134,7 @@ class ExponentialApproach:
         self._t0 = float(t0)
 
     def sample(self, t: float) -> RigidMotion:
-        if t <= self._t0:
+        if t < self._t0:
             return self._segment.at(0.0, 0.0, 0.0)
         decay = math.exp(-(t - self._t0) / self._tau)
         return self._segment.at(1.0 - decay, decay / self._tau, -decay / self._tau**2)

@@ -11,6 +11,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MicState.msg"
   "msg/ObjectReference.msg"
   "msg/EffortCommand.msg"
+  "msg/SimStatus.msg"
   DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
 )
 

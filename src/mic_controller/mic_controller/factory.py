@@ -39,18 +39,30 @@ def arm_model(spec: ArmSpec, gravity: np.ndarray) -> ArmModel:
 
 
 def rigid_object(scenario: Scenario) -> RigidObject:
-    return RigidObject.create(scenario.object.mass, scenario.object.inertia, scenario.physics.gravity)
+    return RigidObject.create(
+        scenario.object.mass, scenario.object.inertia, scenario.physics.gravity
+    )
 
 
 def trajectory(spec: TrajectorySpec) -> Trajectory:
     """The desired object motion of a scenario."""
     if spec.kind == "exponential":
         return ExponentialApproach(
-            spec.start_position, spec.goal_position, spec.time_constant, spec.start_rotation, spec.goal_rotation, spec.t0
+            spec.start_position,
+            spec.goal_position,
+            spec.time_constant,
+            spec.start_rotation,
+            spec.goal_rotation,
+            spec.t0,
         )
     if spec.kind == "minimum_jerk":
         return MinimumJerk(
-            spec.start_position, spec.goal_position, spec.duration, spec.start_rotation, spec.goal_rotation, spec.t0
+            spec.start_position,
+            spec.goal_position,
+            spec.duration,
+            spec.start_rotation,
+            spec.goal_rotation,
+            spec.t0,
         )
     if spec.kind == "hold":
         return HeldPose(spec.start_position, spec.start_rotation)

@@ -1,43 +1,89 @@
-"""Running an rclpy node until SIGINT/SIGTERM, with a clean exit and no traceback."""
+"""Running rclpy nodes until SIGINT/SIGTERM, with a clean exit and no traceback."""
 
 from __future__ import annotations
 
 import signal
+import sys
 from collections.abc import Callable
+from typing import Any
 
 import rclpy
 import rclpy.utilities
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
 
-def run_node(make_node: Callable[[], Node], args: list[str] | None = None) -> int:
+class StopRequest:
+    """Set by SIGINT or SIGTERM; loops poll :attr:`requested`."""
+
+    def __init__(self) -> None:
+        self.requested = False
+        self.signal_name = ""
+        signal.signal(signal.SIGINT, self._handler)
+        signal.signal(signal.SIGTERM, self._handler)
+
+    def _handler(self, signum: int, _frame: object) -> None:
+        self.requested = True
+        self.signal_name = signal.Signals(signum).name
+
+
+class StartupError(Exception):
+    """A node cannot start (bad parameter, bad scenario): one line for the user, exit status 2."""
+
+
+def init_ros(args: list[str] | None) -> StopRequest:
+    """rclpy.init without rclpy's own signal handlers, and ours instead."""
+    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    return StopRequest()
+
+
+def make_executor(kind: str = "events") -> Executor:
+    """``events``: rclpy's EventsExecutor (much lower overhead; must be spun with timeouts, its
+    blocking ``spin()`` busy-loops in this rclpy); ``single``: SingleThreadedExecutor."""
+    if kind == "events":
+        from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+
+        executor: Executor = EventsExecutor()
+        return executor
+    return SingleThreadedExecutor()
+
+
+def shutdown(executor: Executor | None, node: Node | None) -> None:
+    if executor is not None:
+        executor.shutdown()
+    if node is not None:
+        node.destroy_node()
+    if rclpy.utilities.ok():
+        rclpy.shutdown()
+
+
+def run_node(
+    make_node: Callable[[], Node],
+    args: list[str] | None = None,
+    executor_kind: str = "single",
+    on_tick: Callable[[], Any] | None = None,
+) -> int:
     """Create the node from ``make_node`` and spin it until SIGINT or SIGTERM.
 
-    Returns the process exit status: 0 on a signal-requested shutdown. The node is
-    destroyed and the rclpy context shut down on every path.
+    Returns the process exit status: 0 on a signal-requested shutdown, 2 when the node could
+    not start (:class:`StartupError`, printed as one line). The node is destroyed and the
+    rclpy context shut down on every path.
     """
-    rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
-    stop = {"requested": False}
-
-    def _request_stop(signum: int, _frame: object) -> None:
-        stop["requested"] = True
-
-    signal.signal(signal.SIGINT, _request_stop)
-    signal.signal(signal.SIGTERM, _request_stop)
+    stop = init_ros(args)
     node: Node | None = None
-    executor = SingleThreadedExecutor()
+    executor = make_executor(executor_kind)
     try:
         node = make_node()
         executor.add_node(node)
-        while not stop["requested"] and rclpy.utilities.ok():
+        while not stop.requested and rclpy.utilities.ok():
             executor.spin_once(timeout_sec=0.1)
+            if on_tick is not None:
+                on_tick()
+    except StartupError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        executor.shutdown()
-        if node is not None:
-            node.destroy_node()
-        if rclpy.utilities.ok():
-            rclpy.shutdown()
+        shutdown(executor, node)
     return 0

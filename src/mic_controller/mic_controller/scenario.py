@@ -61,7 +61,7 @@ _Loader.add_implicit_resolver(
 
 def read_yaml(text: str) -> Any:
     """Parse YAML with 1.2-style floats (``1e5`` is a number)."""
-    return yaml.load(text, Loader=_Loader)  # noqa: S506 - a SafeLoader subclass
+    return yaml.load(text, Loader=_Loader)
 
 
 class _Node:
@@ -117,7 +117,9 @@ class _Node:
         if not math.isfinite(number):
             self.fail(f"expected a finite number, got {value!r}", name)
         if minimum is not None and (number < minimum or (exclusive_minimum and number == minimum)):
-            self.fail(f"must be {'>' if exclusive_minimum else '>='} {minimum:g}, got {value!r}", name)
+            self.fail(
+                f"must be {'>' if exclusive_minimum else '>='} {minimum:g}, got {value!r}", name
+            )
         if maximum is not None and number > maximum:
             self.fail(f"must be <= {maximum:g}, got {value!r}", name)
         return number
@@ -130,7 +132,9 @@ class _Node:
             self.fail(f"must be >= {minimum}, got {value!r}", name)
         return int(value)
 
-    def string(self, name: str, default: str | None = None, choices: Sequence[str] | None = None) -> str:
+    def string(
+        self, name: str, default: str | None = None, choices: Sequence[str] | None = None
+    ) -> str:
         value = self.raw(name, ... if default is None else default)
         if not isinstance(value, str) or not value:
             self.fail(f"expected a non-empty string, got {value!r}", name)
@@ -169,7 +173,11 @@ class _Node:
 
     def strings(self, name: str, default: Sequence[str] | None = None) -> list[str]:
         value = self.raw(name, ... if default is None else list(default))
-        if not isinstance(value, list) or not value or any(not isinstance(v, str) or not v for v in value):
+        if (
+            not isinstance(value, list)
+            or not value
+            or any(not isinstance(v, str) or not v for v in value)
+        ):
             self.fail(f"expected a non-empty list of names, got {value!r}", name)
         if len(set(value)) != len(value):
             self.fail(f"names must be unique, got {value!r}", name)
@@ -428,12 +436,15 @@ def _trajectory(node: _Node, initial_position: np.ndarray) -> TrajectorySpec:
     kind = node.string("type", choices=("exponential", "minimum_jerk", "hold", "sequence"))
     pieces: tuple[TrajectorySpec, ...] = ()
     if kind == "sequence":
-        pieces = tuple(_with_node(p, lambda n: _trajectory(n, initial_position)) for p in node.children("pieces"))
+        pieces = tuple(
+            _with_node(p, lambda n: _trajectory(n, initial_position))
+            for p in node.children("pieces")
+        )
     start = node.vector("start_position", 3, default=initial_position.tolist())
     goal = node.vector("goal_position", 3, default=start.tolist())
     if kind in ("exponential", "minimum_jerk") and not node.has("goal_position"):
         node.fail("missing value", "goal_position")
-    spec = TrajectorySpec(
+    return TrajectorySpec(
         kind=kind,
         start_position=start,
         goal_position=goal,
@@ -444,7 +455,6 @@ def _trajectory(node: _Node, initial_position: np.ndarray) -> TrajectorySpec:
         t0=node.number("start", 0.0, minimum=0.0),
         pieces=pieces,
     )
-    return spec
 
 
 def _arm(node: _Node, base_dir: Path) -> ArmSpec:
@@ -459,7 +469,9 @@ def _arm(node: _Node, base_dir: Path) -> ArmSpec:
     n = len(joints)
     axes_raw = node.raw("task_axes", ["x", "y", "z", "rx", "ry", "rz"])
     if not isinstance(axes_raw, list) or not axes_raw or any(a not in AXIS_NAMES for a in axes_raw):
-        node.fail(f"expected a list of axes from {', '.join(AXIS_NAMES)}, got {axes_raw!r}", "task_axes")
+        node.fail(
+            f"expected a list of axes from {', '.join(AXIS_NAMES)}, got {axes_raw!r}", "task_axes"
+        )
     if len(set(axes_raw)) != len(axes_raw):
         node.fail(f"axes must be unique, got {axes_raw!r}", "task_axes")
     limits = node.vector("effort_limits", n, minimum=0.0) if node.has("effort_limits") else None
@@ -474,7 +486,9 @@ def _arm(node: _Node, base_dir: Path) -> ArmSpec:
         task_axes=[AXIS_NAMES[a] for a in axes_raw],
         effort_limits=limits,
         ee_offset_position=node.vector("ee_offset_position", 3, default=[0.0, 0.0, 0.0]),
-        ee_offset_rotation=rotation_from_rpy(node.vector("ee_offset_rpy", 3, default=[0.0, 0.0, 0.0])),
+        ee_offset_rotation=rotation_from_rpy(
+            node.vector("ee_offset_rpy", 3, default=[0.0, 0.0, 0.0])
+        ),
         posture_stiffness=node.number("posture_stiffness", 0.0, minimum=0.0),
         posture_damping=node.number("posture_damping", 0.0, minimum=0.0),
     )
@@ -562,8 +576,12 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
             lambda n: (
                 n.string("type", choices=("chain_1dof",)),
                 ChainPlantSpec(
-                    manipulator_mass=n.number("manipulator_mass", minimum=0.0, exclusive_minimum=True),
-                    end_effector_mass=n.number("end_effector_mass", minimum=0.0, exclusive_minimum=True),
+                    manipulator_mass=n.number(
+                        "manipulator_mass", minimum=0.0, exclusive_minimum=True
+                    ),
+                    end_effector_mass=n.number(
+                        "end_effector_mass", minimum=0.0, exclusive_minimum=True
+                    ),
                     stiffness=n.number("stiffness", minimum=0.0, exclusive_minimum=True),
                     damping=n.number("damping", 0.0, minimum=0.0),
                     rest_length=n.number("rest_length", 0.0),
@@ -601,11 +619,17 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
         ee_gains = _with_node(n.child("ee_gains"), _gains) if n.has("ee_gains") else object_gains
         pairs_raw = n.raw("squeeze_pairs", [])
         if not isinstance(pairs_raw, list) or any(
-            not isinstance(p, list) or len(p) != 2 or any(not isinstance(i, int) or not 0 <= i < len(arms) for i in p)
+            not isinstance(p, list)
+            or len(p) != 2
+            or any(not isinstance(i, int) or not 0 <= i < len(arms) for i in p)
             for p in pairs_raw
         ):
             n.fail(f"expected a list of [i, j] arm index pairs, got {pairs_raw!r}", "squeeze_pairs")
-        forces = n.vector("squeeze_forces", len(pairs_raw), default=[0.0] * len(pairs_raw)) if pairs_raw else np.zeros(0)
+        forces = (
+            n.vector("squeeze_forces", len(pairs_raw), default=[0.0] * len(pairs_raw))
+            if pairs_raw
+            else np.zeros(0)
+        )
         return ControllerSpec(
             law=n.string("law", "mic", choices=LAWS),
             object_gains=object_gains,
@@ -622,7 +646,9 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
     watchdog = _with_node(
         top.child("watchdog", {}),
         lambda n: WatchdogSpec(
-            command_timeout_s=n.number("command_timeout_s", 0.1, minimum=0.0, exclusive_minimum=True),
+            command_timeout_s=n.number(
+                "command_timeout_s", 0.1, minimum=0.0, exclusive_minimum=True
+            ),
             hold=n.string("hold", "gravity", choices=("damping", "gravity")),
             hold_damping=n.number("hold_damping", 5.0, minimum=0.0),
         ),
@@ -684,7 +710,9 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
     except yaml.YAMLError as exc:
         mark = getattr(exc, "problem_mark", None)
         where = f" line {mark.line + 1}" if mark is not None else ""
-        raise ScenarioError(f"{path.name}:{where} not valid YAML: {getattr(exc, 'problem', exc)}") from None
+        raise ScenarioError(
+            f"{path.name}:{where} not valid YAML: {getattr(exc, 'problem', exc)}"
+        ) from None
     except OSError as exc:
         raise ScenarioError(f"{path}: cannot read: {exc.strerror}") from None
     return parse_scenario(data, path.resolve())

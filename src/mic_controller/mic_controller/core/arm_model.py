@@ -10,36 +10,53 @@ velocity), so x~' is a world-frame twist -- no Euler angles.
 An arm may control fewer than six task coordinates (the paper's 1-DOF arm controls one):
 ``task_axes`` selects the rows of the world-frame twist it acts on. Near a singularity the
 inverse of J H^-1 J^T is damped, and the damping is reported.
+
+The base placement is folded into the Pinocchio model (the placements of the joints and
+frames hanging off the URDF root), so Pinocchio's world frame is the world frame and every
+term comes out of Pinocchio already in world coordinates. An optional tool offset adds an
+operational frame to the model, so that every term refers to the tool point.
 """
 
 from __future__ import annotations
 
+import math
+import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
+from scipy.linalg import lapack
 
 from mic_controller.core.object_dynamics import STANDARD_GRAVITY
-from mic_controller.core.validation import FloatArray, as_finite_array
+from mic_controller.core.validation import FloatArray, as_finite_array, as_positive
 
 # Damped inverse (see damped_inverse): below SINGULAR_RATIO for the smallest eigenvalue of
-# the Jacobi-scaled J H^-1 J^T the inverse is damped, smoothly up to MAX_DAMPING_RATIO.
+# the block-scaled J H^-1 J^T the inverse is damped, smoothly up to MAX_DAMPING_RATIO. With
+# MAX_DAMPING_RATIO = SINGULAR_RATIO = r the damped eigenvalue s / (s^2 + l^2) is s / r^2:
+# continuous at s = r (where it is 1 / r), never above 1 / r, and zero for s = 0.
 SINGULAR_RATIO = 1e-3
-MAX_DAMPING_RATIO = 1e-2
+MAX_DAMPING_RATIO = SINGULAR_RATIO
+
+IntArray = NDArray[np.intp]
+_FLOAT64 = np.dtype(np.float64)
+_WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-@dataclass
+@dataclass(slots=True)
 class ArmTerms:
     """Everything the laws need of one arm at one instant. World frame throughout.
 
-    position [m], rotation (world from end-effector), twist (6) = J q', jacobian (6 x nv),
-    jdot_qdot (6) = J' q' (classical acceleration at zero joint acceleration),
-    mass_matrix H and its inverse (nv x nv), bias h (nv) [N m], and in the selected task
-    coordinates: task_jacobian (m x nv), task_inertia H~ (m x m), task_bias C~ (m), and
-    the damping added to J H^-1 J^T before inversion (0 when none was needed).
+    position [m] of the end-effector (or tool) point, rotation (world from end-effector),
+    twist (6) = J q' [m/s, rad/s], jacobian (6 x nv), jdot_qdot (6) = J' q' [m/s^2, rad/s^2]
+    (classical acceleration at zero joint acceleration), mass_matrix H and its inverse
+    (nv x nv), bias h (nv) [N m], and in the selected task coordinates: task_jacobian
+    (m x nv), task_inertia H~ (m x m), task_bias C~ (m), and the damping l^2 added to the
+    (block-scaled) J H^-1 J^T before inversion (0 when none was needed). Joint-space
+    quantities are in command order. Every array is the terms' own: a later
+    :meth:`ArmModel.compute` does not change it.
     """
 
     q: FloatArray
@@ -58,6 +75,32 @@ class ArmTerms:
     damping: float
 
 
+def _rotation(name: str, value: ArrayLike) -> FloatArray:
+    """A 3x3 proper rotation matrix (orthonormal, determinant +1)."""
+    R = as_finite_array(name, value, (3, 3))
+    if not np.allclose(R @ R.T, np.eye(3), atol=1e-6) or np.linalg.det(R) <= 0.0:
+        raise ValueError(
+            f"{name} must be a rotation matrix (orthonormal, det +1), got {R.tolist()}"
+        )
+    return R
+
+
+def _finite_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
+    """``value`` as a finite float64 vector of ``size``; a fast path for one that already is.
+
+    x.x is finite exactly when every entry is, barring overflow for entries beyond ~1e154,
+    which the full check then accepts.
+    """
+    if (
+        type(value) is np.ndarray
+        and value.dtype is _FLOAT64
+        and value.shape == (size,)
+        and math.isfinite(value @ value)
+    ):
+        return value
+    return as_finite_array(name, value, (size,))
+
+
 class ArmModel:
     """One arm: a Pinocchio model of a URDF, its end-effector frame and its base placement.
 
@@ -67,12 +110,16 @@ class ArmModel:
     ee_frame: name of the end-effector frame (a link or joint of the URDF).
     joint_names: the arm's joints in command order (default: the URDF's order). Each must be
         a one-DOF joint (revolute or prismatic).
-    base_position, base_rotation: placement of the URDF's root in the world [m].
-    gravity_world: [m/s^2].
+    base_position [m], base_rotation (world from base): placement of the URDF's root in the
+        world.
+    gravity_world: [m/s^2], world frame.
     task_axes: indices (0..5) of the world-frame twist coordinates the arm controls
         (default all six).
-    posture_stiffness, posture_damping: joint-space posture gains [N m/rad], [N m s/rad]
-        for the null space of redundant arms; ``rest_q`` is the posture.
+    rest_q, posture_stiffness, posture_damping: joint-space posture [rad or m] (command
+        order) and gains [N m/rad], [N m s/rad] for the null space of redundant arms.
+    ee_offset_position [m], ee_offset_rotation: an optional tool frame relative to
+        ``ee_frame`` (its origin and orientation in ``ee_frame`` coordinates). When given,
+        position, rotation, Jacobian, J' q' and H~, C~ all refer to the tool frame.
     """
 
     def __init__(
@@ -87,6 +134,8 @@ class ArmModel:
         rest_q: ArrayLike | None = None,
         posture_stiffness: float = 0.0,
         posture_damping: float = 0.0,
+        ee_offset_position: ArrayLike | None = None,
+        ee_offset_rotation: ArrayLike | None = None,
     ) -> None:
         path = Path(urdf_path)
         if not path.is_file():
@@ -96,13 +145,17 @@ class ArmModel:
         except (RuntimeError, ValueError) as exc:
             raise ValueError(f"urdf_path: Pinocchio cannot load {str(path)!r}: {exc}") from exc
         model = self.model
-        if model.nq != model.nv:
-            raise ValueError(
-                f"urdf_path: {path.name} has joints with more than one configuration "
-                "coordinate (continuous or floating joints are not supported)"
-            )
         urdf_joints = [str(n) for n in list(model.names)[1:]]
-        names = list(urdf_joints if joint_names is None else joint_names)
+        multi = [urdf_joints[j - 1] for j in range(1, model.njoints) if model.joints[j].nv != 1]
+        if model.nq != model.nv or multi:
+            raise ValueError(
+                f"urdf_path: {path.name} has joints that are not one-DOF revolute or prismatic "
+                f"joints ({multi or 'continuous joints'}): not supported"
+            )
+
+        if isinstance(joint_names, str):
+            raise ValueError(f"joint_names must be a list of joint names, got {joint_names!r}")
+        names = [str(n) for n in (urdf_joints if joint_names is None else joint_names)]
         unknown = [n for n in names if n not in urdf_joints]
         if unknown:
             raise ValueError(f"joint_names: {unknown} not in {path.name} (it has {urdf_joints})")
@@ -114,34 +167,37 @@ class ArmModel:
         self.joint_names = names
         # command order -> Pinocchio's q/v index
         self._index = np.array([model.joints[model.getJointId(n)].idx_v for n in names])
-        if not model.existFrame(ee_frame):
+        self.nv = int(model.nv)
+        self._shape = (self.nv,)
+        self._identity_order = bool(np.array_equal(self._index, np.arange(self.nv)))
+        self._index_2d = np.ix_(self._index, self._index)
+
+        if not isinstance(ee_frame, str) or not model.existFrame(ee_frame):
             frames = [str(f.name) for f in model.frames]
             raise ValueError(
                 f"ee_frame: {ee_frame!r} is not a frame of {path.name} (frames: {frames})"
             )
         self.ee_frame = ee_frame
-        self._frame_id = model.getFrameId(ee_frame)
+
         self.base_position = (
             np.zeros(3)
             if base_position is None
             else as_finite_array("base_position", base_position, (3,))
         )
         self.base_rotation = (
-            np.eye(3)
-            if base_rotation is None
-            else as_finite_array("base_rotation", base_rotation, (3, 3))
+            np.eye(3) if base_rotation is None else _rotation("base_rotation", base_rotation)
         )
-        if not np.allclose(self.base_rotation @ self.base_rotation.T, np.eye(3), atol=1e-6):
-            raise ValueError("base_rotation must be a rotation matrix")
-        gravity = as_finite_array("gravity_world", gravity_world, (3,))
-        model.gravity.linear = self.base_rotation.T @ gravity
-        axes = list(range(6)) if task_axes is None else [int(a) for a in task_axes]
-        if not axes or any(a < 0 or a > 5 for a in axes) or len(set(axes)) != len(axes):
-            raise ValueError(
-                f"task_axes must be distinct indices in 0..5, got {list(task_axes or [])}"
-            )
-        self.task_axes = np.array(axes)
-        self.nv = model.nv
+        self._place_base(pin.SE3(self.base_rotation, self.base_position))
+        self.tool_frame: str | None = None  # the operational frame added for a tool offset
+        self._frame_id = self._end_effector_frame(ee_frame, ee_offset_position, ee_offset_rotation)
+        self.gravity_world = as_finite_array("gravity_world", gravity_world, (3,))
+        model.gravity.linear = self.gravity_world  # Pinocchio's world is the world
+
+        self.task_axes = self._task_axes(task_axes)
+        self._all_axes = bool(np.array_equal(self.task_axes, np.arange(6)))
+        # Block means of diag(J H^-1 J^T) per task row, for damped_inverse: P @ diag(A).
+        self._block_mean = _block_mean_operator(self.task_axes >= 3)
+
         self.effort_limits = np.asarray(model.effortLimit, dtype=np.float64)[self._index].copy()
         self.position_lower = np.asarray(model.lowerPositionLimit, dtype=np.float64)[
             self._index
@@ -152,111 +208,239 @@ class ArmModel:
         self.rest_q = (
             np.zeros(self.nv) if rest_q is None else as_finite_array("rest_q", rest_q, (self.nv,))
         )
-        self.posture_stiffness = float(posture_stiffness)
-        self.posture_damping = float(posture_damping)
+        self.posture_stiffness = as_positive("posture_stiffness", posture_stiffness, True)
+        self.posture_damping = as_positive("posture_damping", posture_damping, True)
         self.data = model.createData()
-        self._rot6 = np.zeros((6, 6))
-        self._rot6[:3, :3] = self.base_rotation
-        self._rot6[3:, 3:] = self.base_rotation
-        self._q = np.zeros(model.nq)
+        self._q = np.zeros(model.nq)  # scratch: q and q' in Pinocchio's order
         self._v = np.zeros(model.nv)
         self._zero = np.zeros(model.nv)
+
+    # -- construction helpers ---------------------------------------------------------
+
+    def _place_base(self, world_from_base: pin.SE3) -> None:
+        """Fold the base placement into the model: every joint and frame on the root moves."""
+        model = self.model
+        for j in range(1, model.njoints):
+            if model.parents[j] == 0:
+                model.jointPlacements[j] = world_from_base * model.jointPlacements[j]
+        for f in range(1, len(model.frames)):  # frame 0 is the world ("universe") itself
+            if model.frames[f].parentJoint == 0:
+                model.frames[f].placement = world_from_base * model.frames[f].placement
+
+    def _end_effector_frame(
+        self, ee_frame: str, offset_position: ArrayLike | None, offset_rotation: ArrayLike | None
+    ) -> int:
+        """The frame id the terms refer to: ``ee_frame``, or a tool frame added below it."""
+        model = self.model
+        fid = int(model.getFrameId(ee_frame))
+        if offset_position is None and offset_rotation is None:
+            return fid
+        p = (
+            np.zeros(3)
+            if offset_position is None
+            else as_finite_array("ee_offset_position", offset_position, (3,))
+        )
+        R = (
+            np.eye(3)
+            if offset_rotation is None
+            else _rotation("ee_offset_rotation", offset_rotation)
+        )
+        parent = model.frames[fid]
+        name = f"{ee_frame}_tool"
+        while model.existFrame(name):
+            name += "_"
+        tool = pin.Frame(
+            name,
+            parent.parentJoint,
+            fid,
+            parent.placement * pin.SE3(R, p),
+            pin.FrameType.OP_FRAME,
+        )
+        self.tool_frame = name
+        return int(model.addFrame(tool, False))
+
+    @staticmethod
+    def _task_axes(task_axes: Sequence[int] | None) -> IntArray:
+        if task_axes is None:
+            return np.arange(6)
+        try:
+            axes = [operator.index(a) for a in task_axes]
+        except TypeError as exc:
+            raise ValueError(f"task_axes must be integers in 0..5, got {task_axes!r}") from exc
+        if not axes or any(a < 0 or a > 5 for a in axes) or len(set(axes)) != len(axes):
+            raise ValueError(f"task_axes must be distinct indices in 0..5, got {list(axes)}")
+        return np.array(axes, dtype=np.intp)
 
     @property
     def n_task(self) -> int:
         return len(self.task_axes)
 
+    # -- the terms ----------------------------------------------------------------------
+
     def _to_pinocchio(self, values: FloatArray, out: FloatArray) -> FloatArray:
+        if self._identity_order:
+            return values
         out[self._index] = values
         return out
 
     def compute(self, q: ArrayLike, qdot: ArrayLike) -> ArmTerms:
-        """All the terms of Eq. 1-2 at joint positions ``q`` and velocities ``qdot`` (command order)."""
-        q_cmd = as_finite_array("q", q, (self.nv,))
-        v_cmd = as_finite_array("qdot", qdot, (self.nv,))
+        """All the terms of Eq. 1-2 at joint positions ``q`` [rad or m] and velocities ``qdot``
+        [rad/s or m/s], command order. Raises ValueError for non-finite or wrong-shape input."""
+        if (  # fast path for what the laws pass: float64 vectors of the right length
+            type(q) is np.ndarray
+            and type(qdot) is np.ndarray
+            and q.dtype is _FLOAT64
+            and qdot.dtype is _FLOAT64
+            and q.shape == self._shape
+            and qdot.shape == self._shape
+            and math.isfinite(q @ q + qdot @ qdot)
+        ):
+            q_cmd, v_cmd = q, qdot
+        else:
+            q_cmd = as_finite_array("q", q, self._shape)
+            v_cmd = as_finite_array("qdot", qdot, self._shape)
         model, data, fid = self.model, self.data, self._frame_id
         qp = self._to_pinocchio(q_cmd, self._q)
         vp = self._to_pinocchio(v_cmd, self._v)
-        idx = self._index
-        world = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
-        # J' q': classical acceleration of the frame with zero joint acceleration.
-        pin.forwardKinematics(model, data, qp, vp, self._zero)
-        pin.updateFramePlacement(model, data, fid)
-        jdot_qdot = self._rot6 @ pin.getFrameClassicalAcceleration(model, data, fid, world).vector
-        placement = data.oMf[fid]
-        position = self.base_position + self.base_rotation @ placement.translation
-        rotation = self.base_rotation @ placement.rotation
-        pin.computeJointJacobians(model, data, qp)
-        frame_jacobian = pin.getFrameJacobian(model, data, fid, world).reshape(6, model.nv)
-        jacobian = (self._rot6 @ frame_jacobian)[:, idx]
-        nv = model.nv
-        H = pin.crba(model, data, qp).reshape(nv, nv)[np.ix_(idx, idx)]
-        H_inv = pin.computeMinverse(model, data, qp).reshape(nv, nv)[np.ix_(idx, idx)]
-        h = np.asarray(pin.nonLinearEffects(model, data, qp, vp)).reshape(nv)[idx]
-        J_t = jacobian[self.task_axes]
-        A = J_t @ H_inv @ J_t.T
-        task_inertia, damping = damped_inverse(A)
-        task_bias = task_inertia @ (J_t @ (H_inv @ h) - jdot_qdot[self.task_axes])
-        return ArmTerms(
-            q=q_cmd,
-            qdot=v_cmd,
-            position=position,
-            rotation=rotation,
-            twist=jacobian @ v_cmd,
-            jacobian=jacobian,
-            jdot_qdot=jdot_qdot,
-            mass_matrix=H,
-            mass_matrix_inv=H_inv,
-            bias=h,
-            task_jacobian=J_t,
-            task_inertia=task_inertia,
-            task_bias=task_bias,
-            damping=damping,
+
+        # One pass: kinematics with q' (and zero joint acceleration, so data.a is the bias
+        # acceleration), joint Jacobians, H (crba, full symmetric) and h = C q' + g.
+        pin.computeAllTerms(model, data, qp, vp)
+        pose = pin.updateFramePlacement(model, data, fid).homogeneous  # a fresh 4x4 array
+        # J' q': classical acceleration of the frame at zero joint acceleration.
+        jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _WORLD).vector
+        J = pin.getFrameJacobian(model, data, fid, _WORLD).reshape(6, self.nv)  # (6,) if nv = 1
+        H_inv = pin.computeMinverse(model, data, qp)
+        if self._identity_order:
+            H = data.M.copy()  # data.M and data.nle are views into data: copy
+            h = data.nle.copy()
+        else:
+            J = J[:, self._index]
+            H = data.M[self._index_2d]
+            H_inv = H_inv[self._index_2d]
+            h = data.nle[self._index]
+        if self._all_axes:
+            J_t, jdot_t = J, jdot_qdot
+        else:
+            J_t, jdot_t = J[self.task_axes], jdot_qdot[self.task_axes]
+
+        JH_inv = J_t @ H_inv  # J H^-1
+        A = JH_inv @ J_t.T  # J H^-1 J^T: the task-space inverse inertia
+        task_inertia, damping = _damped_inverse(A, self._block_mean)  # H~, Eq. 2
+        task_bias = task_inertia @ (JH_inv @ h - jdot_t)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
+        return ArmTerms(  # positional, in field order: q, qdot, position, rotation, twist, ...
+            q_cmd,
+            v_cmd,
+            pose[:3, 3],
+            pose[:3, :3],
+            J @ v_cmd,
+            J,
+            jdot_qdot,
+            H,
+            H_inv,
+            h,
+            J_t,
+            task_inertia,
+            task_bias,
+            damping,
         )
 
     def joint_efforts(self, terms: ArmTerms, task_wrench_world: FloatArray) -> FloatArray:
-        """tau = J^T Q~ plus, for a redundant arm, a posture torque in the dynamically
-        consistent null space: (1 - J^T Jbar^T) tau_0, Jbar = H^-1 J^T H~,
-        tau_0 = -k (q - q_rest) - d q'. ``task_wrench_world`` is the full 6-vector Q~;
-        only the arm's task axes act."""
+        """tau = J^T Q~ [N m] (Eq. 2) plus, for a redundant arm, a posture torque in the
+        dynamically consistent null space: (1 - J^T Jbar^T) tau_0, Jbar = H^-1 J^T H~,
+        tau_0 = -k (q - q_rest) - d q'. ``task_wrench_world`` [N, N m] is the full 6-vector
+        Q~; only the arm's task axes act."""
         J_t = terms.task_jacobian
-        tau = J_t.T @ task_wrench_world[self.task_axes]
+        Q = task_wrench_world if self._all_axes else task_wrench_world[self.task_axes]
         if self.nv > self.n_task and (self.posture_stiffness > 0.0 or self.posture_damping > 0.0):
-            tau0 = (
-                -self.posture_stiffness * (terms.q - self.rest_q)
-                - self.posture_damping * terms.qdot
-            )
-            J_bar = terms.mass_matrix_inv @ J_t.T @ terms.task_inertia
-            tau = tau + tau0 - J_t.T @ (J_bar.T @ tau0)
-        return np.asarray(tau, dtype=np.float64)
+            tau0 = self.posture_stiffness * (self.rest_q - terms.q)
+            tau0 -= self.posture_damping * terms.qdot
+            # J^T Q + (1 - J^T Jbar^T) tau_0 = J^T (Q - Jbar^T tau_0) + tau_0,
+            # with Jbar^T tau_0 = H~ J H^-1 tau_0
+            tau = J_t.T @ (Q - terms.task_inertia @ (J_t @ (terms.mass_matrix_inv @ tau0)))
+            tau += tau0
+            return tau
+        return np.asarray(J_t.T @ Q, dtype=np.float64)
 
     def gravity_torque(self, q: ArrayLike) -> FloatArray:
         """g(q) [N m], command order."""
-        qp = self._to_pinocchio(as_finite_array("q", q, (self.nv,)), self._q)
+        qp = self._to_pinocchio(_finite_vector("q", q, self.nv), self._q)
         gravity = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, qp), np.float64)
         return np.array(gravity[self._index], dtype=np.float64)
 
 
-def damped_inverse(A: FloatArray) -> tuple[FloatArray, float]:
+def _block_mean_operator(angular: Sequence[bool] | NDArray[np.bool_]) -> FloatArray:
+    """P (m x m) with (P d)_i = mean of d over the rows in row i's unit block (linear or angular)."""
+    blocks = np.asarray(angular, dtype=bool)
+    same = (blocks[:, None] == blocks[None, :]).astype(np.float64)
+    return np.asarray(same / same.sum(axis=1, keepdims=True), dtype=np.float64)
+
+
+def damped_inverse(
+    A: FloatArray, angular_rows: Sequence[bool] | None = None
+) -> tuple[FloatArray, float]:
     """Inverse of the symmetric positive-semidefinite J H^-1 J^T, damped near singularity.
 
-    The eigenvalues of J H^-1 J^T mix units (1/kg and 1/(kg m^2)), so singularity is judged
-    on the Jacobi-scaled matrix S = D^-1/2 A D^-1/2, D = diag(A), whose eigenvalues s are
-    dimensionless (they sum to m). With S = U diag(s) U^T the inverse is
-    D^-1/2 U diag(s / (s^2 + l^2)) U^T D^-1/2, where l^2 = (1 - (s_min / SINGULAR_RATIO)^2)
-    MAX_DAMPING_RATIO^2 when s_min < SINGULAR_RATIO, else 0 (the plain inverse).
+    The entries of J H^-1 J^T mix units (1/kg for the linear rows, 1/(kg m^2) for the angular
+    ones), so singularity is judged on the block-scaled matrix S = D^-1/2 A D^-1/2, where D
+    holds, for each row, the mean diagonal of A over that row's unit block (linear rows,
+    angular rows). S is dimensionless and, unlike a per-row (Jacobi) scaling, keeps a
+    direction in which the arm can hardly move small -- the stretched-arm singularity shows
+    in S -- and its eigenvalues s do not depend on how the world frame is rotated.
+    With S = U diag(s) U^T the inverse is D^-1/2 U diag(s / (s^2 + l^2)) U^T D^-1/2, where
+    l^2 = (1 - (s_min / SINGULAR_RATIO)^2) MAX_DAMPING_RATIO^2 when s_min < SINGULAR_RATIO,
+    else 0 (the plain inverse).
+
+    ``angular_rows`` says which rows are angular; by default the last three of a 6 x 6
+    matrix (a world-frame twist), and none for any other size (one unit block).
     Returns (inverse, l^2); l^2 = 0 means no damping.
     """
-    diag = np.diag(A).copy()
-    if not np.all(np.isfinite(A)) or diag.max() <= 0.0:
+    A = as_finite_array("A", A, (-1, -1))
+    m = A.shape[0]
+    if A.shape != (m, m) or m == 0:
+        raise ValueError(f"A must be a non-empty square matrix, got shape {A.shape}")
+    if angular_rows is None:
+        angular = [i >= 3 for i in range(m)] if m == 6 else [False] * m
+    else:
+        angular = [bool(a) for a in angular_rows]
+        if len(angular) != m:
+            raise ValueError(f"angular_rows must have {m} entries, got {len(angular)}")
+    return _damped_inverse(A, _block_mean_operator(angular))
+
+
+def _damped_inverse(A: FloatArray, block_mean: FloatArray) -> tuple[FloatArray, float]:
+    """damped_inverse with the block-mean operator P (see _block_mean_operator) given.
+
+    Fast path, for the well-conditioned case: with A = R^T R (Cholesky), the plain inverse is
+    R^-1 R^-T, and 1 / s_min = lambda_max(D^1/2 A^-1 D^1/2) <= trace(D A^-1). So
+    trace(D A^-1) < 1 / SINGULAR_RATIO proves s_min > SINGULAR_RATIO (no damping) for the
+    price of a dot product; the bound is at most m times too large, so only matrices with
+    s_min within a factor m of the threshold (or singular, or non-finite: a NaN fails the
+    factorisation or the comparison) take the eigen-decomposition path, which decides exactly.
+    """
+    d = block_mean @ A.diagonal()
+    R, info = lapack.dpotrf(A)  # upper R with A = R^T R; the other triangle is zeroed
+    if info == 0:
+        R_inv, info = lapack.dtrtri(R, overwrite_c=1)
+        if info == 0:
+            inverse = R_inv @ R_inv.T  # exactly symmetric
+            if SINGULAR_RATIO * float(d @ inverse.diagonal()) < 1.0:
+                return inverse, 0.0
+    return _damped_inverse_eig(A, d)
+
+
+def _damped_inverse_eig(A: FloatArray, block_diag: FloatArray) -> tuple[FloatArray, float]:
+    """The eigen-decomposition path of damped_inverse (``block_diag``: D's diagonal)."""
+    if not np.all(np.isfinite(A)) or block_diag.max() <= 0.0:
         raise ValueError(
-            f"J H^-1 J^T must be finite, positive semidefinite and non-zero, got diagonal {diag}"
+            "J H^-1 J^T must be finite, positive semidefinite and non-zero, got diagonal "
+            f"{np.diag(A)}"
         )
-    # A task direction the arm cannot move at all has a zero diagonal: scale it like the rest.
-    diag = np.maximum(diag, 1e-12 * diag.max())
-    scale = 1.0 / np.sqrt(diag)
-    S = A * np.outer(scale, scale)
-    s, U = np.linalg.eigh(S)
+    # A block the arm cannot move in at all has a zero diagonal: keep the scale finite.
+    scale = 1.0 / np.sqrt(np.maximum(block_diag, 1e-12 * block_diag.max()))
+    outer = np.outer(scale, scale)
+    S = A * outer
+    s, U = np.linalg.eigh(0.5 * (S + S.T))
     s_min = float(s[0])
     if s_min >= SINGULAR_RATIO:
         inverse_scaled = (U / s) @ U.T
@@ -264,4 +448,4 @@ def damped_inverse(A: FloatArray) -> tuple[FloatArray, float]:
     else:
         lam2 = (1.0 - (max(s_min, 0.0) / SINGULAR_RATIO) ** 2) * MAX_DAMPING_RATIO**2
         inverse_scaled = (U * (s / (s * s + lam2))) @ U.T
-    return np.asarray(inverse_scaled * np.outer(scale, scale), dtype=np.float64), lam2
+    return np.asarray(inverse_scaled * outer, dtype=np.float64), lam2

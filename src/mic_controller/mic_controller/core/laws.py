@@ -45,7 +45,7 @@ from mic_controller.core.grasp import (
 from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.object_dynamics import RigidObject
 from mic_controller.core.saturation import saturate
-from mic_controller.core.spatial import pose_error, skew
+from mic_controller.core.spatial import cross, pose_error, skew
 from mic_controller.core.trajectory import RigidMotion, grasp_point_motion
 from mic_controller.core.validation import BoolArray, FloatArray, as_finite_array
 
@@ -267,7 +267,7 @@ class CooperativeController:
             if self.law is Law.OIC:
                 w, alpha = obj.twist[3:], a_obj[3:]
                 a_ee = np.concatenate(
-                    [a_obj[:3] + np.cross(alpha, r[i]) + np.cross(w, np.cross(w, r[i])), alpha]
+                    [a_obj[:3] + cross(alpha, r[i]) + cross(w, cross(w, r[i])), alpha]
                 )
             else:
                 ee_des = grasp_point_motion(

@@ -12,6 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
+from mic_controller.core.spatial import cross
 from mic_controller.core.validation import FloatArray, as_finite_array, as_positive, as_spd_matrix
 
 STANDARD_GRAVITY = np.array([0.0, 0.0, -9.80665])
@@ -53,7 +54,7 @@ class RigidObject:
     def nonlinear_wrench(self, rotation: FloatArray, angular_velocity: FloatArray) -> FloatArray:
         """F_w = (0, w x (I_world w)) [N, N m], the velocity terms of Eq. 4a."""
         wrench = np.zeros(6)
-        wrench[3:] = np.cross(angular_velocity, self.inertia_world(rotation) @ angular_velocity)
+        wrench[3:] = cross(angular_velocity, self.inertia_world(rotation) @ angular_velocity)
         return wrench
 
     def gravity_wrench(self) -> FloatArray:

@@ -19,6 +19,13 @@ def skew(v: FloatArray) -> FloatArray:
     return np.array([[0.0, -v[2], v[1]], [v[2], 0.0, -v[0]], [-v[1], v[0], 0.0]])
 
 
+def cross(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a x b for 3-vectors; np.cross costs ~20 us a call, this under 1 us."""
+    a0, a1, a2 = a.tolist()
+    b0, b1, b2 = b.tolist()
+    return np.array([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0])
+
+
 def rotation_from_quaternion(quat_xyzw: FloatArray) -> FloatArray:
     """Rotation matrix of a quaternion (x, y, z, w); it is normalised first.
 

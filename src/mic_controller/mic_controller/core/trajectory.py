@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mic_controller.core.spatial import rotation_from_vector, rotation_vector
+from mic_controller.core.spatial import cross, rotation_from_vector, rotation_vector
 from mic_controller.core.validation import FloatArray, as_finite_array, as_positive
 
 
@@ -213,9 +213,9 @@ def grasp_point_motion(
     w = object_motion.twist[3:]
     alpha = object_motion.accel[3:]
     twist = np.empty(6)
-    twist[:3] = object_motion.twist[:3] + np.cross(w, r)
+    twist[:3] = object_motion.twist[:3] + cross(w, r)
     twist[3:] = w
     accel = np.empty(6)
-    accel[:3] = object_motion.accel[:3] + np.cross(alpha, r) + np.cross(w, np.cross(w, r))
+    accel[:3] = object_motion.accel[:3] + cross(alpha, r) + cross(w, cross(w, r))
     accel[3:] = alpha
     return RigidMotion(object_motion.position + r, R @ rotation_object_to_grasp, twist, accel)

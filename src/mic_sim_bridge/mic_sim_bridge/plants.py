@@ -1,0 +1,656 @@
+"""The simulated worlds, in PyBullet (DIRECT mode), independent of ROS.
+
+Two plants share one interface (:class:`Plant`): ``step(commands)`` advances one control
+period (``substeps`` physics steps, the commands held), ``measure()`` returns what the
+sensors see. Every vector is in the world frame; wrenches are (force [N], moment [N m]).
+
+- :class:`ChainPlant`: the paper's Sec. IV system, m1 -k1,b1- m2 -k2,b2- m3 and a wall: three
+  prismatic joints along world x, the springs and the wall's penalty force (Eq. 23) applied
+  as joint forces every physics step.
+- :class:`MultibodyPlant`: URDF arms on fixed bases, a free box held through compliant 6-DOF
+  spring-dampers (or fixed constraints), a wall (penalty on the box's corners, or Bullet's
+  contact solver).
+
+PyBullet traps handled here (see the project's notes): inertias from the URDF, damping
+zeroed, default motors disabled, torque re-sent every step, gravity and step set
+explicitly, Python lists (not numpy arrays) to the dynamics calls.
+"""
+
+from __future__ import annotations
+
+import math
+import tempfile
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Protocol
+
+import numpy as np
+import pybullet as pb
+
+from mic_controller.core.spatial import (
+    cross,
+    quaternion_from_rotation,
+    rotation_from_quaternion,
+    rotation_vector,
+)
+from mic_controller.scenario import ArmSpec, GraspSpec, ObstacleSpec, Scenario
+from mic_sim_bridge.actuator import Actuator, ButterworthActuator, DirectActuator
+
+
+class PlantError(ValueError):
+    """A scenario the simulator cannot build (the message names the cause)."""
+
+
+@dataclass
+class ArmMeasurement:
+    q: np.ndarray  # joint positions, scenario joint order [rad or m]
+    qdot: np.ndarray
+    effort: np.ndarray  # applied (after the actuator) [N m or N]
+    wrench_on_object: np.ndarray  # 6, at the grasp point
+
+
+@dataclass
+class Measurement:
+    arms: list[ArmMeasurement]
+    object_position: np.ndarray  # centre of mass [m]
+    object_rotation: np.ndarray
+    object_twist: np.ndarray  # 6: COM linear velocity, angular velocity (world)
+    contact_wrench: np.ndarray  # 6, on the object, referred to its COM
+
+
+class Plant(Protocol):
+    scenario: Scenario
+    time: float
+
+    def step(self, commands: list[np.ndarray], hold: tuple[str, float] | None = None) -> None: ...
+
+    def measure(self) -> Measurement: ...
+
+    def hold_efforts(self, mode: str, damping: float) -> list[np.ndarray]: ...
+
+    def close(self) -> None: ...
+
+
+def _make_actuator(scenario: Scenario, size: int) -> Actuator:
+    if scenario.actuator.kind == "butterworth2":
+        return ButterworthActuator(
+            scenario.actuator.cutoff_rad_s, scenario.physics.physics_step_s, size
+        )
+    return DirectActuator(size)
+
+
+def _connect(scenario: Scenario) -> int:
+    client = pb.connect(pb.DIRECT)
+    pb.resetSimulation(physicsClientId=client)
+    pb.setGravity(*scenario.physics.gravity.tolist(), physicsClientId=client)
+    pb.setTimeStep(scenario.physics.physics_step_s, physicsClientId=client)
+    pb.setPhysicsEngineParameter(
+        numSolverIterations=scenario.physics.solver_iterations,
+        deterministicOverlappingPairs=1,
+        physicsClientId=client,
+    )
+    return client
+
+
+def _free_joints(body: int, client: int) -> None:
+    """No hidden damping, no default velocity motors (traps 3 and 4)."""
+    for link in range(-1, pb.getNumJoints(body, physicsClientId=client)):
+        pb.changeDynamics(
+            body,
+            link,
+            linearDamping=0.0,
+            angularDamping=0.0,
+            jointDamping=0.0,
+            physicsClientId=client,
+        )
+    joints = list(range(pb.getNumJoints(body, physicsClientId=client)))
+    if joints:
+        pb.setJointMotorControlArray(
+            body, joints, pb.VELOCITY_CONTROL, forces=[0.0] * len(joints), physicsClientId=client
+        )
+
+
+def _penalty_force(depth: float, depth_rate: float, stiffness: float, damping: float) -> float:
+    """Push-only penalty |f| >= 0 for a penetration ``depth`` > 0 [m] (Eq. 23 with optional damping)."""
+    if depth <= 0.0:
+        return 0.0
+    return max(0.0, stiffness * depth + damping * depth_rate)
+
+
+# --------------------------------------------------------------------------- paper_1dof
+
+
+_CHAIN_URDF = """<?xml version="1.0"?>
+<robot name="paper_1dof_plant">
+  <link name="rail">
+    <inertial><origin xyz="0 0 0"/><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+  </link>
+  {links}
+</robot>
+"""
+_CHAIN_LINK = """
+  <link name="{name}">
+    <inertial><origin xyz="0 0 0"/><mass value="{mass}"/>
+      <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial>
+  </link>
+  <joint name="{name}_x" type="prismatic">
+    <parent link="rail"/><child link="{name}"/><origin xyz="0 0 0"/><axis xyz="1 0 0"/>
+    <limit lower="-100" upper="100" effort="1e9" velocity="1e9"/>
+  </joint>"""
+
+
+class ChainPlant:
+    """The paper's Fig. 1 system. State: x1 (manipulator, the actuated joint), x2
+    (end-effector), x3 (object centre of mass), all along world x [m]."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        if scenario.plant is None:
+            raise PlantError("ChainPlant needs a plant: section of type chain_1dof")
+        self.scenario = scenario
+        self.time = 0.0
+        spec = scenario.plant
+        self._client = _connect(scenario)
+        masses = {
+            "m1": spec.manipulator_mass,
+            "m2": spec.end_effector_mass,
+            "m3": scenario.object.mass,
+        }
+        links = "".join(_CHAIN_LINK.format(name=n, mass=m) for n, m in masses.items())
+        with tempfile.TemporaryDirectory() as tmp:
+            path = Path(tmp) / "paper_1dof_plant.urdf"
+            path.write_text(_CHAIN_URDF.format(links=links))
+            self._body = pb.loadURDF(
+                str(path),
+                useFixedBase=True,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=self._client,
+            )
+        _free_joints(self._body, self._client)
+        grasp = scenario.grasps[0]
+        self._k1, self._b1, self._l1 = spec.stiffness, spec.damping, spec.rest_length
+        self._k2, self._b2 = float(grasp.stiffness[0]), float(grasp.damping[0])
+        self._l2 = -float(grasp.position[0])  # object COM ahead of the end-effector at rest
+        wall = scenario.obstacle
+        self._wall = wall
+        x1 = float(scenario.arms[0].initial_q[0])
+        x3 = float(scenario.object.initial_position[0])
+        x2 = x1 + self._l1
+        for joint, x in enumerate((x1, x2, x3)):
+            pb.resetJointState(self._body, joint, x, 0.0, physicsClientId=self._client)
+        self._actuator = _make_actuator(scenario, 1)
+        self._applied = np.zeros(1)
+
+    def _state(self) -> tuple[np.ndarray, np.ndarray]:
+        states = pb.getJointStates(self._body, [0, 1, 2], physicsClientId=self._client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    def _forces(self, x: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
+        """(k1 spring tension, force the end-effector applies on the object, wall force on it)."""
+        f1 = self._k1 * (x[1] - x[0] - self._l1) + self._b1 * (v[1] - v[0])
+        fe = self._k2 * (x[1] + self._l2 - x[2]) + self._b2 * (v[1] - v[2])
+        fc = 0.0
+        if self._wall is not None:
+            n = self._wall.normal[0]  # -1: the wall faces -x
+            depth = (x[2] - self._wall.position[0]) * -n
+            fc = n * _penalty_force(depth, v[2] * -n, self._wall.stiffness, self._wall.damping)
+        return f1, fe, fc
+
+    def step(self, commands: list[np.ndarray], hold: tuple[str, float] | None = None) -> None:
+        command = np.asarray(commands[0], dtype=np.float64)
+        for _ in range(self.scenario.physics.substeps):
+            if hold is not None:
+                command = self.hold_efforts(*hold)[0]
+            self._applied = self._actuator.step(command)
+            x, v = self._state()
+            f1, fe, fc = self._forces(x, v)
+            forces = [float(self._applied[0] + f1), -f1 - fe, fe + fc]
+            pb.setJointMotorControlArray(
+                self._body,
+                [0, 1, 2],
+                pb.TORQUE_CONTROL,
+                forces=forces,
+                physicsClientId=self._client,
+            )
+            pb.stepSimulation(physicsClientId=self._client)
+        self.time += self.scenario.physics.control_period_s
+
+    def measure(self) -> Measurement:
+        x, v = self._state()
+        _, fe, fc = self._forces(x, v)
+        arm = ArmMeasurement(
+            q=np.array([x[0]]),
+            qdot=np.array([v[0]]),
+            effort=self._applied.copy(),
+            wrench_on_object=np.array([fe, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        )
+        return Measurement(
+            arms=[arm],
+            object_position=np.array([x[2], 0.0, 0.0]),
+            object_rotation=np.eye(3),
+            object_twist=np.array([v[2], 0.0, 0.0, 0.0, 0.0, 0.0]),
+            contact_wrench=np.array([fc, 0.0, 0.0, 0.0, 0.0, 0.0]),
+        )
+
+    def positions(self) -> np.ndarray:
+        """(x1, x2, x3) [m], the plant's full truth (for tests)."""
+        return self._state()[0]
+
+    def hold_efforts(self, mode: str, damping: float) -> list[np.ndarray]:
+        _, v = self._state()
+        return [np.array([-damping * v[0]])]  # no gravity along the rail
+
+    def close(self) -> None:
+        if pb.isConnected(self._client):
+            pb.disconnect(self._client)
+
+
+# --------------------------------------------------------------------------- arms and a box
+
+
+@dataclass
+class _Arm:
+    spec: ArmSpec
+    body: int
+    joints: list[int]  # pybullet joint indices, scenario order
+    ee_link: int
+    effort_limits: np.ndarray
+    actuator: Actuator
+    applied: np.ndarray
+    movable: list[int]  # every non-fixed joint of the body (PyBullet's dynamics calls want all)
+
+
+def _matrix(quat: tuple[float, ...]) -> np.ndarray:
+    """Rotation matrix of a PyBullet quaternion (x, y, z, w)."""
+    return np.array(pb.getMatrixFromQuaternion(quat)).reshape(3, 3)
+
+
+def _quat(rotation: np.ndarray) -> list[float]:
+    return [float(v) for v in quaternion_from_rotation(rotation)]
+
+
+class MultibodyPlant:
+    """URDF arms, a free box, compliant (or rigid) grasps and a wall."""
+
+    def __init__(self, scenario: Scenario) -> None:
+        self.scenario = scenario
+        self.time = 0.0
+        self._client = client = _connect(scenario)
+        self._arms = [self._load_arm(spec) for spec in scenario.arms]
+        obj = scenario.object
+        half = (0.5 * obj.size).tolist()
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client)
+        self._box = pb.createMultiBody(
+            baseMass=obj.mass,
+            baseCollisionShapeIndex=shape,
+            basePosition=obj.initial_position.tolist(),
+            baseOrientation=_quat(obj.initial_rotation),
+            physicsClientId=client,
+        )
+        pb.changeDynamics(
+            self._box,
+            -1,
+            localInertiaDiagonal=np.diag(obj.inertia).tolist(),
+            linearDamping=0.0,
+            angularDamping=0.0,
+            physicsClientId=client,
+        )
+        for arm in self._arms:  # trap 7: the hands do not collide with what they hold
+            for link in range(-1, pb.getNumJoints(arm.body, physicsClientId=client)):
+                pb.setCollisionFilterPair(arm.body, self._box, link, -1, 0, physicsClientId=client)
+        self._corners = (
+            0.5
+            * obj.size
+            * np.array(
+                [[sx, sy, sz] for sx in (-1, 1) for sy in (-1, 1) for sz in (-1, 1)],
+                dtype=np.float64,
+            )
+        )
+        self._wall_body: int | None = None
+        if scenario.obstacle is not None and scenario.obstacle.model == "bullet":
+            self._wall_body = self._make_bullet_wall(scenario.obstacle)
+        self._constraints: list[int | None] = []
+        for arm, grasp in zip(self._arms, scenario.grasps, strict=True):
+            self._check_grasp_alignment(arm, grasp)
+            self._constraints.append(self._fix(arm, grasp) if grasp.rigid else None)
+        self._last_wrenches = [np.zeros(6) for _ in self._arms]
+        self._last_contact = np.zeros(6)
+
+    # -- building
+    def _load_arm(self, spec: ArmSpec) -> _Arm:
+        client = self._client
+        try:
+            body = pb.loadURDF(
+                str(spec.urdf),
+                basePosition=spec.base_position.tolist(),
+                baseOrientation=_quat(spec.base_rotation),
+                useFixedBase=True,
+                flags=pb.URDF_USE_INERTIA_FROM_FILE,
+                physicsClientId=client,
+            )
+        except pb.error as exc:
+            raise PlantError(f"arm {spec.name}: PyBullet cannot load {spec.urdf}: {exc}") from exc
+        names: dict[str, int] = {}
+        links: dict[str, int] = {}
+        limits: dict[str, float] = {}
+        for j in range(pb.getNumJoints(body, physicsClientId=client)):
+            info = pb.getJointInfo(body, j, physicsClientId=client)
+            names[info[1].decode()] = j
+            links[info[12].decode()] = j
+            limits[info[1].decode()] = float(info[10])
+        missing = [n for n in spec.joints if n not in names]
+        if missing:
+            raise PlantError(f"arm {spec.name}: joints {missing} not in {spec.urdf.name}")
+        if spec.ee_frame not in links:
+            raise PlantError(
+                f"arm {spec.name}: ee_frame {spec.ee_frame!r} is not a link of {spec.urdf.name}"
+            )
+        _free_joints(body, client)
+        joints = [names[n] for n in spec.joints]
+        for j, q in zip(joints, spec.initial_q, strict=True):
+            pb.resetJointState(body, j, float(q), 0.0, physicsClientId=client)
+        effort = (
+            spec.effort_limits
+            if spec.effort_limits is not None
+            else np.array([limits[n] for n in spec.joints])
+        )
+        movable = [
+            j
+            for j in range(pb.getNumJoints(body, physicsClientId=client))
+            if pb.getJointInfo(body, j, physicsClientId=client)[2] != pb.JOINT_FIXED
+        ]
+        return _Arm(
+            spec,
+            body,
+            joints,
+            links[spec.ee_frame],
+            effort,
+            _make_actuator(self.scenario, len(joints)),
+            np.zeros(len(joints)),
+            movable,
+        )
+
+    def _make_bullet_wall(self, wall: ObstacleSpec) -> int:
+        client = self._client
+        half = (0.5 * wall.size).tolist()
+        shape = pb.createCollisionShape(pb.GEOM_BOX, halfExtents=half, physicsClientId=client)
+        # The wall's local x axis is its normal; its outer face passes through wall.position.
+        x_axis = wall.normal
+        helper = np.array([0.0, 0.0, 1.0]) if abs(x_axis[2]) < 0.9 else np.array([0.0, 1.0, 0.0])
+        y_axis = cross(helper, x_axis)
+        y_axis /= np.linalg.norm(y_axis)
+        R = np.stack([x_axis, y_axis, cross(x_axis, y_axis)], axis=1)
+        centre = wall.position - 0.5 * wall.size[0] * wall.normal
+        body = pb.createMultiBody(
+            baseMass=0.0,
+            baseCollisionShapeIndex=shape,
+            basePosition=centre.tolist(),
+            baseOrientation=_quat(R),
+            physicsClientId=client,
+        )
+        pb.changeDynamics(
+            body,
+            -1,
+            contactStiffness=wall.stiffness,
+            contactDamping=max(wall.damping, 1.0),
+            physicsClientId=client,
+        )
+        for arm in self._arms:
+            for link in range(-1, pb.getNumJoints(arm.body, physicsClientId=client)):
+                pb.setCollisionFilterPair(arm.body, body, link, -1, 0, physicsClientId=client)
+        return body
+
+    def _fix(self, arm: _Arm, grasp: GraspSpec) -> int:
+        """A rigid grasp: a fixed constraint between the end-effector frame and the grasp frame.
+
+        Constraint frames are relative to the link's centre-of-mass frame (trap 6)."""
+        client = self._client
+        state = pb.getLinkState(arm.body, arm.ee_link, physicsClientId=client)
+        com_pos, com_quat, frame_pos, frame_quat = state[0], state[1], state[4], state[5]
+        inv_pos, inv_quat = pb.invertTransform(com_pos, com_quat)
+        tool_pos = (
+            np.asarray(frame_pos)
+            + rotation_from_quaternion(np.asarray(frame_quat)) @ arm.spec.ee_offset_position
+        )
+        tool_rot = rotation_from_quaternion(np.asarray(frame_quat)) @ arm.spec.ee_offset_rotation
+        parent_pos, parent_quat = pb.multiplyTransforms(
+            inv_pos, inv_quat, tool_pos.tolist(), _quat(tool_rot)
+        )
+        constraint = pb.createConstraint(
+            arm.body,
+            arm.ee_link,
+            self._box,
+            -1,
+            pb.JOINT_FIXED,
+            [0, 0, 0],
+            parentFramePosition=parent_pos,
+            childFramePosition=grasp.position.tolist(),
+            parentFrameOrientation=parent_quat,
+            childFrameOrientation=_quat(grasp.rotation),
+            physicsClientId=client,
+        )
+        pb.changeConstraint(constraint, maxForce=1e7, physicsClientId=client)
+        return int(constraint)
+
+    def _check_grasp_alignment(self, arm: _Arm, grasp: GraspSpec) -> None:
+        ee_pos, ee_rot, _ = self._ee_frame(arm)
+        obj_pos, obj_rot, _ = self._object_state()
+        target = obj_pos + obj_rot @ grasp.position
+        gap = float(np.linalg.norm(ee_pos - target))
+        angle = float(np.linalg.norm(rotation_vector(obj_rot @ grasp.rotation @ ee_rot.T)))
+        if gap > 5e-3 or angle > 0.02:
+            raise PlantError(
+                f"arm {arm.spec.name}: initial_q puts the end-effector {100 * gap:.1f} cm and "
+                f"{math.degrees(angle):.1f} deg from its grasp on the object"
+            )
+
+    # -- state
+    def _object_state(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        pos, quat = pb.getBasePositionAndOrientation(self._box, physicsClientId=self._client)
+        lin, ang = pb.getBaseVelocity(self._box, physicsClientId=self._client)
+        return np.asarray(pos), _matrix(quat), np.array(lin + ang)
+
+    def _ee_frame(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose and twist of the end-effector (tool) frame, world."""
+        state = pb.getLinkState(
+            arm.body, arm.ee_link, computeLinkVelocity=1, physicsClientId=self._client
+        )
+        R_link = _matrix(state[5])
+        offset = R_link @ arm.spec.ee_offset_position
+        position = np.asarray(state[4]) + offset
+        # getLinkState's velocity is of the link's centre of mass: move it to the tool point.
+        w = np.asarray(state[7])
+        v = np.asarray(state[6]) + cross(w, position - np.asarray(state[0]))
+        return position, R_link @ arm.spec.ee_offset_rotation, np.concatenate([v, w])
+
+    def _joint_state(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray]:
+        states = pb.getJointStates(arm.body, arm.joints, physicsClientId=self._client)
+        return np.array([s[0] for s in states]), np.array([s[1] for s in states])
+
+    # -- forces
+    def _grasp_wrench(
+        self,
+        grasp: GraspSpec,
+        obj: tuple[np.ndarray, np.ndarray, np.ndarray],
+        ee: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ) -> np.ndarray:
+        """The 6-DOF spring-damper wrench the end-effector (pose and twist ``ee``) applies on the
+        object at the grasp point; stiffness and damping act along the grasp frame's axes."""
+        obj_pos, obj_rot, obj_twist = obj
+        ee_pos, ee_rot, ee_twist = ee
+        r = obj_rot @ grasp.position
+        g_pos, g_rot = obj_pos + r, obj_rot @ grasp.rotation
+        g_vel = obj_twist[:3] + cross(obj_twist[3:], r)
+        # In grasp-frame coordinates: (displacement, rotation, rates), scaled, back to world.
+        local = np.concatenate(
+            [
+                g_rot.T @ (ee_pos - g_pos),
+                g_rot.T @ rotation_vector(ee_rot @ g_rot.T),
+            ]
+        )
+        local_rate = np.concatenate(
+            [g_rot.T @ (ee_twist[:3] - g_vel), g_rot.T @ (ee_twist[3:] - obj_twist[3:])]
+        )
+        w = grasp.stiffness * local + grasp.damping * local_rate
+        return np.concatenate([g_rot @ w[:3], g_rot @ w[3:]])
+
+    def _penalty_contact(self, obj: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
+        """Wall penalty on the box's eight corners, as a wrench on the object at its COM."""
+        wall = self.scenario.obstacle
+        wrench = np.zeros(6)
+        if wall is None:
+            return wrench
+        obj_pos, obj_rot, obj_twist = obj
+        r = self._corners @ obj_rot.T  # (8, 3) corners from the COM, world
+        depth = (wall.position - obj_pos - r) @ wall.normal
+        touching = depth > 0.0
+        if not np.any(touching):
+            return wrench
+        r = r[touching]
+        velocity = obj_twist[:3] + np.cross(obj_twist[3:], r)  # one vectorised call for all corners
+        rate = -(velocity @ wall.normal)
+        # A face touching is four corners: each carries a quarter of the wall's stiffness.
+        magnitude = np.maximum(0.0, 0.25 * (wall.stiffness * depth[touching] + wall.damping * rate))
+        forces = magnitude[:, None] * wall.normal[None, :]
+        wrench[:3] = forces.sum(axis=0)
+        wrench[3:] = np.cross(r, forces).sum(axis=0)
+        return wrench
+
+    def _bullet_contact(self, obj_pos: np.ndarray) -> np.ndarray:
+        wrench = np.zeros(6)
+        assert self._wall_body is not None
+        for c in pb.getContactPoints(self._box, self._wall_body, physicsClientId=self._client):
+            # contact normal c[7] points from the wall (B) to the box (A)... positions on A: c[5]
+            force = c[9] * np.asarray(c[7]) + c[10] * np.asarray(c[11]) + c[12] * np.asarray(c[13])
+            r = np.asarray(c[5]) - obj_pos
+            wrench[:3] += force
+            wrench[3:] += cross(r, force)
+        return wrench
+
+    def step(self, commands: list[np.ndarray], hold: tuple[str, float] | None = None) -> None:
+        """One control period. ``hold`` = (mode, damping): the watchdog's hold efforts instead of
+        ``commands``, recomputed every physics step (a joint damper is only stable on the light
+        wrist joints if it acts at the physics rate)."""
+        client = self._client
+        contact_sum = np.zeros(6)
+        substeps = self.scenario.physics.substeps
+        for _ in range(substeps):
+            obj = self._object_state()
+            targets = self.hold_efforts(*hold) if hold is not None else commands
+            for i, (arm, grasp) in enumerate(zip(self._arms, self.scenario.grasps, strict=True)):
+                arm.applied = arm.actuator.step(np.asarray(targets[i], dtype=np.float64))
+                pb.setJointMotorControlArray(
+                    arm.body,
+                    arm.joints,
+                    pb.TORQUE_CONTROL,
+                    forces=arm.applied.tolist(),
+                    physicsClientId=client,
+                )
+                if grasp.rigid:
+                    continue
+                ee = self._ee_frame(arm)
+                wrench = self._grasp_wrench(grasp, obj, ee)
+                g_pos = obj[0] + obj[1] @ grasp.position
+                pb.applyExternalForce(
+                    self._box,
+                    -1,
+                    wrench[:3].tolist(),
+                    g_pos.tolist(),
+                    pb.WORLD_FRAME,
+                    physicsClientId=client,
+                )
+                pb.applyExternalTorque(
+                    self._box, -1, wrench[3:].tolist(), pb.WORLD_FRAME, physicsClientId=client
+                )
+                pb.applyExternalForce(
+                    arm.body,
+                    arm.ee_link,
+                    (-wrench[:3]).tolist(),
+                    ee[0].tolist(),
+                    pb.WORLD_FRAME,
+                    physicsClientId=client,
+                )
+                pb.applyExternalTorque(
+                    arm.body,
+                    arm.ee_link,
+                    (-wrench[3:]).tolist(),
+                    pb.WORLD_FRAME,
+                    physicsClientId=client,
+                )
+            if self._wall_body is None:
+                contact = self._penalty_contact(obj)
+                if np.any(contact):
+                    pb.applyExternalForce(
+                        self._box,
+                        -1,
+                        contact[:3].tolist(),
+                        obj[0].tolist(),
+                        pb.WORLD_FRAME,
+                        physicsClientId=client,
+                    )
+                    pb.applyExternalTorque(
+                        self._box, -1, contact[3:].tolist(), pb.WORLD_FRAME, physicsClientId=client
+                    )
+                contact_sum += contact
+            pb.stepSimulation(physicsClientId=client)
+            if self._wall_body is not None:
+                contact_sum += self._bullet_contact(self._object_state()[0])
+        self._last_contact = contact_sum / substeps
+        self.time += self.scenario.physics.control_period_s
+
+    def measure(self) -> Measurement:
+        obj = self._object_state()
+        arms = []
+        for i, (arm, grasp) in enumerate(zip(self._arms, self.scenario.grasps, strict=True)):
+            q, qdot = self._joint_state(arm)
+            if grasp.rigid:
+                state = pb.getConstraintState(self._constraints[i], physicsClientId=self._client)
+                wrench = -np.asarray(state, dtype=np.float64)  # reported on the parent (the arm)
+            else:
+                wrench = self._grasp_wrench(grasp, obj, self._ee_frame(arm))
+            arms.append(ArmMeasurement(q, qdot, arm.applied.copy(), wrench))
+        return Measurement(arms, obj[0], obj[1], obj[2], self._last_contact.copy())
+
+    def hold_efforts(self, mode: str, damping: float) -> list[np.ndarray]:
+        """The watchdog's hold: ``damping`` (tau = -d q') or ``gravity`` (tau = g(q) plus each
+        arm's share of the object's weight through J^T, minus d q'), PyBullet's own model."""
+        efforts = []
+        share = -self.scenario.object.mass * self.scenario.physics.gravity / len(self._arms)
+        client = self._client
+        for arm in self._arms:
+            _, qdot = self._joint_state(arm)
+            tau = -damping * qdot
+            if mode == "gravity":
+                movable = arm.movable
+                states = pb.getJointStates(arm.body, movable, physicsClientId=client)
+                q_all = [float(st[0]) for st in states]
+                zeros = [0.0] * len(movable)
+                g = pb.calculateInverseDynamics(
+                    arm.body, q_all, zeros, zeros, physicsClientId=client
+                )
+                # calculateJacobian's point is relative to the URDF link frame (trap 6): the tool point.
+                J_lin, _ = pb.calculateJacobian(
+                    arm.body,
+                    arm.ee_link,
+                    arm.spec.ee_offset_position.tolist(),
+                    q_all,
+                    zeros,
+                    zeros,
+                    physicsClientId=client,
+                )
+                index = [movable.index(j) for j in arm.joints]
+                tau = tau + np.asarray(g)[index] + np.asarray(J_lin)[:, index].T @ share
+            efforts.append(tau)
+        return efforts
+
+    @property
+    def effort_limits(self) -> list[np.ndarray]:
+        return [arm.effort_limits for arm in self._arms]
+
+    def close(self) -> None:
+        if pb.isConnected(self._client):
+            pb.disconnect(self._client)
+
+
+def make_plant(scenario: Scenario) -> ChainPlant | MultibodyPlant:
+    """The plant a scenario describes."""
+    return ChainPlant(scenario) if scenario.plant is not None else MultibodyPlant(scenario)

@@ -11,7 +11,7 @@ import pytest
 import rclpy
 from rclpy.context import Context
 
-from harness import Processes, fastdds_shm_files, private_domain_id
+from harness import Processes, TopicProbe, fastdds_shm_files, private_domain_id
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -62,7 +62,24 @@ def no_leftover_shared_memory(request: pytest.FixtureRequest) -> Iterator[None]:
     yield
     # The test process's own rclpy context is shut down by now (fixture order: it was
     # requested after this one, so it is torn down first).
-    leftover = fastdds_shm_files() - before
-    if leftover:
-        subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True)
-        pytest.fail(f"Fast DDS shared-memory files left in /dev/shm: {sorted(leftover)}")
+    new_files = fastdds_shm_files() - before
+    if not new_files:
+        return
+    # Segments still locked by a live process (a concurrent test session, say) are in use;
+    # `fastdds shm clean` removes only the zombies -- the ones whose owner died without cleaning.
+    subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True)
+    leaked = new_files - fastdds_shm_files()
+    if leaked:
+        pytest.fail(
+            f"Fast DDS shared-memory files left in /dev/shm by dead processes: {sorted(leaked)}"
+        )
+
+
+@pytest.fixture
+def probe(rclpy_context: Context) -> Iterator[TopicProbe]:
+    """A recording node in the test process, destroyed after the test."""
+    p = TopicProbe(rclpy_context, "test_probe")
+    try:
+        yield p
+    finally:
+        p.close()

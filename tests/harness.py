@@ -16,7 +16,7 @@ import time
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO
+from typing import IO, Any
 
 from ament_index_python.packages import get_package_prefix
 
@@ -145,3 +145,46 @@ class Processes:
         for proc in self.procs:
             for handle in proc._files:
                 handle.close()
+
+
+class TopicProbe:
+    """A node in the test process that records messages of some topics (reliable, depth 100)."""
+
+    def __init__(self, context: object, name: str = "probe") -> None:
+        import rclpy  # noqa: PLC0415 - the harness also serves tests without ROS
+        from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+        from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+
+        self.node = rclpy.create_node(name, context=context)  # type: ignore[arg-type]
+        self.executor = SingleThreadedExecutor(context=context)  # type: ignore[arg-type]
+        self.executor.add_node(self.node)
+        self.qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        self.messages: dict[str, list[Any]] = {}
+
+    def subscribe(self, topic: str, msg_type: type, raw: bool = False) -> list[Any]:
+        store: list[Any] = self.messages.setdefault(topic, [])
+        self.node.create_subscription(msg_type, topic, store.append, self.qos, raw=raw)
+        return store
+
+    def publisher(self, topic: str, msg_type: type) -> Any:
+        return self.node.create_publisher(msg_type, topic, self.qos)
+
+    def spin_until(self, condition: object, timeout: float, procs: Sequence[Proc] = ()) -> bool:
+        """Spin until ``condition()`` is true (True) or ``timeout`` s pass (False).
+
+        Fails early if one of ``procs`` exits."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if condition():  # type: ignore[operator]
+                return True
+            for proc in procs:
+                if proc.returncode is not None:
+                    raise AssertionError(
+                        f"{proc.name} exited with {proc.returncode}:\n{proc.output()[-3000:]}"
+                    )
+            self.executor.spin_once(timeout_sec=0.02)
+        return bool(condition())  # type: ignore[operator]
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()

@@ -19,7 +19,7 @@ EXECUTABLES = [
 ]
 
 # Registered, but their job belongs to a later piece of work: they say so and exit 2.
-NOT_YET = {"mic_record", "mic_analyze", "sim_node", "mic_run"}
+NOT_YET = {"mic_record", "mic_analyze", "mic_run"}
 
 
 @pytest.mark.parametrize(("package", "executable"), EXECUTABLES)

@@ -52,7 +52,7 @@ def main() -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
     node = rclpy.create_node("echo_controller")
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     stamped = node.create_publisher(EffortCommand, topics.EFFORT_COMMAND, qos)
     per_arm = {name: node.create_publisher(Float64MultiArray, topics.effort_commands(name), qos) for name, _ in arms}
     answered: dict[str, float] = {"ticks": 0, "paused_at": 0.0}

@@ -179,6 +179,14 @@ class ChainPlant:
             pb.resetJointState(self._body, joint, x, 0.0, physicsClientId=self._client)
         self._actuator = _make_actuator(scenario, 1)
         self._applied = np.zeros(1)
+        arm = scenario.arms[0]
+        from mic_controller.factory import arm_model  # noqa: PLC0415 - the URDF's limits, via Pinocchio
+
+        self.effort_limits = [
+            arm.effort_limits
+            if arm.effort_limits is not None
+            else arm_model(arm, scenario.physics.gravity).effort_limits
+        ]
 
     def _state(self) -> tuple[np.ndarray, np.ndarray]:
         states = pb.getJointStates(self._body, [0, 1, 2], physicsClientId=self._client)
@@ -612,7 +620,10 @@ class MultibodyPlant:
 
     def hold_efforts(self, mode: str, damping: float) -> list[np.ndarray]:
         """The watchdog's hold: ``damping`` (tau = -d q') or ``gravity`` (tau = g(q) plus each
-        arm's share of the object's weight through J^T, minus d q'), PyBullet's own model."""
+        arm's share of the object's weight through J^T, minus d q'), PyBullet's own model.
+
+        PyBullet's calculateInverseDynamics assumes an upright fixed base: exact for the bases
+        here, which are only turned about the vertical."""
         efforts = []
         share = -self.scenario.object.mass * self.scenario.physics.gravity / len(self._arms)
         client = self._client
@@ -638,7 +649,9 @@ class MultibodyPlant:
                     physicsClientId=client,
                 )
                 index = [movable.index(j) for j in arm.joints]
-                tau = tau + np.asarray(g)[index] + np.asarray(J_lin)[:, index].T @ share
+                # calculateJacobian answers in base coordinates: carry the share there.
+                share_base = arm.spec.base_rotation.T @ share
+                tau = tau + np.asarray(g)[index] + np.asarray(J_lin)[:, index].T @ share_base
             efforts.append(tau)
         return efforts
 

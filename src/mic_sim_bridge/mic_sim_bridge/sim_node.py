@@ -9,8 +9,8 @@ Topics (see mic_controller.topics for the full contract):
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
 
-QoS: every topic is reliable with a keep-last depth of 10 (lockstep must lose nothing and the
-recorder must see every tick), volatile durability. /clock is reliable too, which rclpy's
+QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and the
+a slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile durability. /clock is reliable too, which rclpy's
 best-effort /clock subscription accepts.
 
 Modes:
@@ -53,7 +53,7 @@ from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
 from mic_sim_bridge.sensors import SensorNoise
 
-QOS = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
 
 
@@ -327,6 +327,7 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
     """Publish, wait for the answering commands (or the watchdog), step; until the duration ends."""
     started = False
     node.publish_sensors()
+    node.publish_status()
     while not stop.requested and rclpy.utilities.ok() and not node.finished:
         sent = node._published_wall
         stamp = node.now_ns()
@@ -339,6 +340,7 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
             now = time.monotonic()
             if not started and now - node._published_wall > REPUBLISH_PERIOD_S:
                 node.publish_sensors()  # the controller may not have discovered us yet
+                node.publish_status()
                 sent = min(sent, node._published_wall)
             # Commands overdue: the watchdog takes over; while it holds, step at the control rate.
             patience = node.period_ns * 1e-9 if node.watchdog.active else node.watchdog.timeout_s
@@ -351,7 +353,9 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
             not node._stamped_seen and node.commands.all_received_since(sent)
         )
         started = started or answered
-        node.report_watchdog(node.watchdog.update(now, now if answered else sent))
+        node.report_watchdog(
+            node.watchdog.update(now, now if answered else node.commands.newest_wall())
+        )
         node.step(node.commands.efforts() if answered else None)
         node.publish_sensors()
 
@@ -362,6 +366,7 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     next_tick = time.monotonic()
     last_start = None
     node.publish_sensors()
+    node.publish_status()
     while not stop.requested and rclpy.utilities.ok() and not node.finished:
         next_tick += period
         while True:

@@ -55,8 +55,10 @@ class ArmTerms:
     (nv x nv), bias h (nv) [N m], and in the selected task coordinates: task_jacobian
     (m x nv), task_inertia H~ (m x m), task_bias C~ (m), and the damping l^2 added to the
     (block-scaled) J H^-1 J^T before inversion (0 when none was needed). Joint-space
-    quantities are in command order. Every array is the terms' own: a later
-    :meth:`ArmModel.compute` does not change it.
+    quantities are in command order. ``q`` and ``qdot`` are the arrays passed to
+    :meth:`ArmModel.compute` (not copies); every other array belongs to these terms alone: a
+    later ``compute`` does not change it. With all six task axes and the URDF's joint order,
+    ``task_jacobian`` is ``jacobian`` (the same array).
     """
 
     q: FloatArray
@@ -119,7 +121,11 @@ class ArmModel:
         order) and gains [N m/rad], [N m s/rad] for the null space of redundant arms.
     ee_offset_position [m], ee_offset_rotation: an optional tool frame relative to
         ``ee_frame`` (its origin and orientation in ``ee_frame`` coordinates). When given,
-        position, rotation, Jacobian, J' q' and H~, C~ all refer to the tool frame.
+        position, rotation, Jacobian, J' q' and H~, C~ all refer to the tool frame, an
+        operational frame named ``tool_frame`` added to the model.
+
+    Attributes: ``model`` is the Pinocchio model with the base placement folded in (its
+    world frame is the world frame), ``data`` its scratch space (overwritten by every call).
     """
 
     def __init__(

@@ -1,0 +1,97 @@
+"""Shared helpers for the benchmarks: per-call timing, a figure-vs-floor table, JSON output.
+
+Every benchmark measures its figure and a floor in the same run, on the same machine, and
+reports the ratio: absolute wall-clock times on shared machines are noise, ratios are not.
+"""
+
+from __future__ import annotations
+
+import json
+import platform
+import sys
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Timing:
+    """Per-call wall-clock statistics of one measured thing [us]."""
+
+    name: str
+    samples: int
+    median_us: float
+    p99_us: float
+    mean_us: float
+
+    @classmethod
+    def from_ns(cls, name: str, durations_ns: Sequence[int]) -> Timing:
+        us = np.asarray(durations_ns, dtype=np.float64) * 1e-3
+        return cls(
+            name,
+            len(us),
+            float(np.median(us)),
+            float(np.percentile(us, 99)),
+            float(np.mean(us)),
+        )
+
+
+@dataclass(frozen=True)
+class Row:
+    """One line of the table: a figure, the floor it is measured against, and the target."""
+
+    figure: Timing
+    floor: Timing
+    target_ratio: float | None = None
+
+    @property
+    def ratio(self) -> float:
+        return self.figure.median_us / self.floor.median_us
+
+    @property
+    def p99_ratio(self) -> float:
+        return self.figure.p99_us / self.floor.p99_us
+
+
+def print_table(title: str, rows: Sequence[Row]) -> None:
+    """A plain-text table: figure, floor (median / p99 [us]) and the median ratio."""
+    print(title)
+    header = (
+        f"{'figure':<34} {'median':>9} {'p99':>9}   {'floor':<26} {'median':>9} {'p99':>9}"
+        f"   {'ratio':>7} {'target':>7}"
+    )
+    print(header)
+    print("-" * len(header))
+    for row in rows:
+        target = "" if row.target_ratio is None else f"<= {row.target_ratio:g}"
+        print(
+            f"{row.figure.name:<34} {row.figure.median_us:>9.1f} {row.figure.p99_us:>9.1f}"
+            f"   {row.floor.name:<26} {row.floor.median_us:>9.1f} {row.floor.p99_us:>9.1f}"
+            f"   {row.ratio:>7.2f} {target:>7}"
+        )
+    print("(times in microseconds per call; ratio = figure median / floor median)")
+
+
+def write_json(path: str | Path, benchmark: str, rows: Sequence[Row], **extra: object) -> None:
+    """The rows (and anything in ``extra``) as JSON, with the interpreter and machine."""
+    document = {
+        "benchmark": benchmark,
+        "python": sys.version.split()[0],
+        "machine": platform.machine(),
+        "rows": [
+            {
+                "figure": asdict(row.figure),
+                "floor": asdict(row.floor),
+                "ratio": row.ratio,
+                "p99_ratio": row.p99_ratio,
+                "target_ratio": row.target_ratio,
+            }
+            for row in rows
+        ],
+        **extra,
+    }
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(document, indent=2) + "\n")

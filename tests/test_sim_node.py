@@ -1,0 +1,357 @@
+"""sim_node as a process, over DDS: the paper's plant, the dual-arm world, lockstep, watchdog, bad input."""
+
+from __future__ import annotations
+
+import math
+import signal
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pytest
+import yaml
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.serialization import deserialize_message
+from scipy.integrate import solve_ivp
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
+
+from harness import HELPERS, REPO, Proc, Processes, TopicProbe, executable_path
+from mic_controller import topics
+from mic_msgs.msg import EffortCommand, SimStatus
+
+pytestmark = pytest.mark.ros
+SIM = executable_path("mic_sim_bridge", "sim_node")
+ECHO = HELPERS / "echo_controller.py"
+
+
+def start_sim(
+    procs: Processes, scenario: str | Path, *params: str, probe: TopicProbe | None = None
+) -> Proc:
+    """Start sim_node. With ``probe``, return once every topic the probe subscribed to has
+    delivered a message: the topics are volatile, so a controller started before the probe
+    is matched would let the first ticks go by unseen (lockstep re-publishes tick 0 until the
+    first command arrives)."""
+    args: list[str | Path] = [SIM, "--ros-args", "-p", f"scenario:={scenario}"]
+    for p in params:
+        args += ["-p", p]
+    sim = procs.start(args, name="sim_node")
+    if probe is not None:
+        matched = probe.spin_until(lambda: all(probe.messages.values()), 60.0, [sim])
+        assert matched, (
+            f"the probe saw no {[t for t, m in probe.messages.items() if not m]}\n{sim.output()[-2000:]}"
+        )
+    return sim
+
+
+def stamp_s(msg: Any) -> float:
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+# ----------------------------------------------------------------------------- paper_1dof
+
+
+def chain_reference(effort: float, t_end: float) -> tuple[np.ndarray, np.ndarray]:
+    """The paper's Sec. IV plant (Fig. 1) under a constant commanded force through the
+    Butterworth of Eq. 22, integrated with a stiff solver at tight tolerances: (t, [x1, x2, x3, f_c])."""
+    m1, m2, m3, k1, b1, k2, b2, kw, xw, w0 = (
+        100.0,
+        20.0,
+        10.0,
+        2.6e5,
+        325.0,
+        2.0e4,
+        100.0,
+        1e5,
+        0.7,
+        30.0,
+    )
+
+    def rhs(_t: float, y: np.ndarray) -> list[float]:
+        x1, x2, x3, v1, v2, v3, f, fd = y
+        f1 = k1 * (x2 - x1 - 0.1) + b1 * (v2 - v1)
+        fe = k2 * (x2 + 0.11 - x3) + b2 * (v2 - v3)
+        fc = -kw * (x3 - xw) if x3 > xw else 0.0
+        return [
+            v1,
+            v2,
+            v3,
+            (f + f1) / m1,
+            (-f1 - fe) / m2,
+            (fe + fc) / m3,
+            fd,
+            w0 * w0 * (effort - f) - math.sqrt(2) * w0 * fd,
+        ]
+
+    t = np.arange(1, round(t_end * 1000) + 1) * 1e-3
+    sol = solve_ivp(
+        rhs,
+        (0.0, t_end),
+        [-0.2, -0.1, 0.01, 0, 0, 0, 0, 0],
+        method="Radau",
+        t_eval=t,
+        rtol=1e-10,
+        atol=1e-12,
+        max_step=2e-4,
+    )
+    x3 = sol.y[2]
+    fc = np.where(x3 > xw, -kw * (x3 - xw), 0.0)
+    return t, np.stack([sol.y[0], sol.y[1], x3, fc], axis=1)
+
+
+def run_paper_plant(
+    procs: Processes, probe: TopicProbe, effort: float, ticks: int
+) -> dict[str, np.ndarray]:
+    joints = probe.subscribe(topics.JOINT_STATES, JointState)
+    odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
+    contact = probe.subscribe(topics.CONTACT_WRENCH, WrenchStamped)
+    sim = start_sim(procs, "paper_1dof", f"max_ticks:={ticks}", probe=probe)
+    echo = procs.python(ECHO, "arm:1", "--effort", str(effort))
+    done = probe.spin_until(
+        lambda: len(odom) >= ticks + 1 and len(contact) >= ticks + 1, 60.0, [sim, echo]
+    )
+    assert done, f"got {len(odom)} of {ticks + 1} samples\n{sim.output()[-2000:]}"
+    by_stamp = {round(stamp_s(m) * 1000): m for m in odom}
+    fc_by_stamp = {round(stamp_s(m) * 1000): m for m in contact}
+    ms = np.array(sorted(by_stamp))
+    return {
+        "t": ms * 1e-3,
+        "x1": np.array(
+            [next(j for j in joints if round(stamp_s(j) * 1000) == k).position[0] for k in ms[:5]]
+        ),
+        "x3": np.array([by_stamp[k].pose.pose.position.x for k in ms]),
+        "fc": np.array([fc_by_stamp[k].wrench.force.x for k in ms]),
+        "joints": np.array([j.position[0] for j in joints]),
+    }
+
+
+def test_the_paper_plant_stays_at_rest_under_zero_effort(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    run = run_paper_plant(procs, probe, 0.0, 300)
+    np.testing.assert_allclose(run["joints"], -0.2, atol=1e-12)
+    np.testing.assert_allclose(run["x3"], 0.01, atol=1e-12)
+    np.testing.assert_array_equal(run["fc"], 0.0)
+
+
+def test_the_paper_plant_under_a_constant_effort_matches_a_stiff_reference_integration(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """300 N through the actuator filter drives the object into the wall (a ~3.5 kN impact).
+
+    PyBullet integrates semi-implicitly at 50 us (20 substeps): first order, so the stated
+    tolerance is 0.5 mm on positions and 2 % of the impact peak on the contact force."""
+    ticks = 1500
+    run = run_paper_plant(procs, probe, 300.0, ticks)
+    t_ref, ref = chain_reference(300.0, ticks * 1e-3)
+    ours = run["t"] > 0
+    x3 = run["x3"][ours][: len(t_ref)]
+    fc = run["fc"][ours][: len(t_ref)]
+    assert ref[:, 3].min() < -1000.0  # the reference does hit the wall
+    np.testing.assert_allclose(x3, ref[: len(x3), 2], atol=5e-4)
+    assert np.abs(fc - ref[: len(fc), 3]).max() < 0.02 * abs(ref[:, 3].min())
+
+
+# ----------------------------------------------------------------------------- dual_arm_box
+
+
+def test_gravity_compensation_keeps_the_dual_arm_box_still(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """A test controller sends g(q) + J^T (share of the box's weight), from Pinocchio, for 2 s of sim
+    time: the box may only settle into its grasp springs (m g / 2 over 2e4 N/m = 0.5 mm)."""
+    odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
+    joints = probe.subscribe(topics.JOINT_STATES, JointState)
+    sim = start_sim(procs, "dual_arm_box", "max_ticks:=2000", probe=probe)
+    echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
+    assert probe.spin_until(lambda: len(odom) >= 2001, 90.0, [sim, echo]), sim.output()[-2000:]
+    start, end = odom[0].pose.pose.position, odom[-1].pose.pose.position
+    drift = np.array([end.x - start.x, end.y - start.y, end.z - start.z])
+    assert np.linalg.norm(drift) < 1e-3, f"box drifted {drift} m"
+    q0, q1 = np.array(joints[0].position), np.array(joints[-1].position)
+    assert np.abs(q1 - q0).max() < 2e-3, f"joints drifted {np.abs(q1 - q0).max()} rad"
+    assert len(joints[0].name) == 14 and joints[0].name[0] == "left_lbr_iiwa_joint_1"
+
+
+def test_two_lockstep_runs_give_bitwise_identical_sensor_streams(
+    procs: Processes, probe: TopicProbe, tmp_path: Path
+) -> None:
+    # Noise on: the seeded noise must repeat too.
+    data = yaml.safe_load((REPO / "config/scenarios/dual_arm_box.yaml").read_text())
+    data["sensors"] = {
+        "seed": 3,
+        "joint_position_noise": 1e-4,
+        "wrench_force_noise": 0.05,
+        "object_velocity_noise": 1e-3,
+    }
+    data["arms"][0]["urdf"] = data["arms"][1]["urdf"] = "pybullet_data://kuka_iiwa/model.urdf"
+    scenario = tmp_path / "noisy_dual_arm.yaml"
+    scenario.write_text(yaml.safe_dump(data))
+    streams = []
+    raw_joints = probe.subscribe(topics.JOINT_STATES, JointState, raw=True)
+    raw_odom = probe.subscribe(topics.OBJECT_ODOM, Odometry, raw=True)
+    raw_wrench = probe.subscribe(topics.ft_wrench("left"), WrenchStamped, raw=True)
+    for _run in range(2):
+        for store in (raw_joints, raw_odom, raw_wrench):
+            store.clear()
+        sim = start_sim(procs, scenario, "max_ticks:=300", probe=probe)
+        echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
+
+        def reached_tick_300() -> bool:
+            return all(
+                msgs and stamp_s(deserialize_message(msgs[-1], kind)) >= 0.3
+                for msgs, kind in (
+                    (raw_joints, JointState),
+                    (raw_odom, Odometry),
+                    (raw_wrench, WrenchStamped),
+                )
+            )
+
+        assert probe.spin_until(reached_tick_300, 60.0, [sim, echo])
+        procs.stop_all()
+        probe.spin_until(lambda: False, 0.5)  # drain what is still in flight
+
+        # Before the first command the bridge re-publishes tick 0: keep one copy per stamp.
+        def unique(msgs: list[bytes], kind: type) -> list[bytes]:
+            seen: dict[float, bytes] = {}
+            for raw in msgs:
+                seen.setdefault(stamp_s(deserialize_message(raw, kind)), raw)
+            return [seen[k] for k in sorted(seen)][:301]
+
+        streams.append(
+            (
+                unique(raw_joints, JointState),
+                unique(raw_odom, Odometry),
+                unique(raw_wrench, WrenchStamped),
+            )
+        )
+    (j1, o1, w1), (j2, o2, w2) = streams
+    assert len(j1) == len(j2) == 301
+    assert j1 == j2
+    assert o1 == o2
+    assert w1 == w2
+    noisy = [deserialize_message(m, JointState).position[0] for m in j1]
+    assert np.std(np.diff(noisy)) > 1e-5  # the noise was really on
+
+
+def test_the_watchdog_holds_the_arms_when_commands_stop_and_releases_when_they_return(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    status = probe.subscribe(topics.SIM_STATUS, SimStatus)
+    odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
+    sim = start_sim(procs, "dual_arm_box", "status_period_ticks:=20", probe=probe)
+    echo = procs.python(
+        ECHO,
+        "left:7,right:7",
+        "--gravity-scenario",
+        "dual_arm_box",
+        "--stop-after",
+        "300",
+        "--pause-for",
+        "1.5",
+    )
+    assert probe.spin_until(lambda: any(s.watchdog_active for s in status), 30.0, [sim, echo]), (
+        sim.output()
+    )
+    engaged_at = next(s for s in status if s.watchdog_active)
+    assert sim.wait_for_output(
+        "watchdog: no commands for 0.1 s: holding the arms (gravity hold)", 5.0
+    )
+    # The controller answered 300 ticks, then went silent: the hold took over right after.
+    assert 300 <= engaged_at.tick <= 400
+    assert probe.spin_until(
+        lambda: status[-1].watchdog_engagements == 1 and not status[-1].watchdog_active,
+        30.0,
+        [sim, echo],
+    )
+    assert sim.wait_for_output("watchdog: commands are back: control resumed", 5.0)
+    # Held and resumed without dropping the box.
+    z = np.array([m.pose.pose.position.z for m in odom])
+    assert np.abs(z - z[0]).max() < 2e-3
+
+
+# ----------------------------------------------------------------------------- bad input
+
+
+def test_each_kind_of_bad_command_is_rejected_with_its_cause_and_the_node_keeps_running(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    status = probe.subscribe(topics.SIM_STATUS, SimStatus)
+    sim = start_sim(procs, "paper_1dof", "mode:=realtime", "status_period_ticks:=50")
+    arm_cmd = probe.publisher(topics.effort_commands("arm"), Float64MultiArray)
+    stamped = probe.publisher(topics.EFFORT_COMMAND, EffortCommand)
+    assert probe.spin_until(lambda: len(status) > 0, 30.0, [sim])
+    bad_stamped = EffortCommand(joint_names=["ghost_joint_1"], effort=[1.0])
+    sends = [
+        (
+            lambda: arm_cmd.publish(Float64MultiArray(data=[1.0, 2.0])),
+            "wrong_length",
+            "command has 2 efforts, expected 1",
+        ),
+        (
+            lambda: arm_cmd.publish(Float64MultiArray(data=[float("nan")])),
+            "non_finite",
+            "non-finite effort for arm_joint_1",
+        ),
+        (lambda: stamped.publish(bad_stamped), "unknown_joint", "unknown joints ['ghost_joint_1']"),
+        (lambda: arm_cmd.publish(Float64MultiArray(data=[1e9])), "clipped", "were clipped"),
+    ]
+    for send, cause, text in sends:
+        send()
+        assert sim.wait_for_output(text, 10.0), f"no message for {cause}:\n{sim.output()[-2000:]}"
+        probe.spin_until(
+            lambda: False, 0.3
+        )  # let the throttle window (1 s per cause) differ per cause
+    assert probe.spin_until(
+        lambda: status[-1].commands_rejected == 3 and status[-1].commands_clipped == 1, 10.0, [sim]
+    )
+    assert sim.returncode is None
+    assert "Traceback" not in sim.output()
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda d: d.update(duration_s=-1.0), "duration_s: must be > 0, got -1.0"),
+        (
+            lambda d: d["arms"][0].update(initial_q=[0.0, 1.0]),
+            "arms[0].initial_q: expected 1 numbers, got 2",
+        ),
+        (lambda d: d["grasps"][0].pop("position"), "grasps[0].position: missing value"),
+        (lambda d: d.update(colour="red"), "unknown key(s) colour"),
+        (lambda d: d["arms"][0].update(urdf="missing.urdf"), "arms[0].urdf: no such file"),
+        (
+            lambda d: d["controller"].update(law="pid"),
+            "controller.law: must be one of mic, oic, impedance, got 'pid'",
+        ),
+    ],
+)
+def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
+    procs: Processes, tmp_path: Path, edit: object, message: str
+) -> None:
+    data = yaml.safe_load((REPO / "config/scenarios/paper_1dof.yaml").read_text())
+    edit(data)  # type: ignore[operator]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text(yaml.safe_dump(data))
+    sim = start_sim(procs, bad)
+    assert sim.wait(timeout=30) == 2
+    err = sim.stderr()
+    assert message in err, err
+    assert "Traceback" not in sim.output()
+    assert len([line for line in err.splitlines() if "bad scenario" in line]) == 1
+
+
+def test_an_unknown_scenario_name_is_refused(procs: Processes) -> None:
+    sim = start_sim(procs, "no_such_scenario")
+    assert sim.wait(timeout=30) == 2
+    assert "unknown scenario 'no_such_scenario' (known: dual_arm_box, paper_1dof" in sim.stderr()
+
+
+def test_sim_node_stops_cleanly_on_sigint(procs: Processes, probe: TopicProbe) -> None:
+    status = probe.subscribe(topics.SIM_STATUS, SimStatus)
+    sim = start_sim(procs, "paper_1dof", "mode:=realtime")
+    assert probe.spin_until(lambda: len(status) > 0, 30.0, [sim])
+    sim.signal(signal.SIGINT)
+    assert sim.wait(timeout=15) == 0
+    assert "Traceback" not in sim.output()

@@ -32,6 +32,8 @@ def arm_model(spec: ArmSpec, gravity: np.ndarray) -> ArmModel:
         rest_q=spec.initial_q,
         posture_stiffness=spec.posture_stiffness,
         posture_damping=spec.posture_damping,
+        ee_offset_position=spec.ee_offset_position,
+        ee_offset_rotation=spec.ee_offset_rotation,
     )
     if spec.effort_limits is not None:
         model.effort_limits = spec.effort_limits.copy()

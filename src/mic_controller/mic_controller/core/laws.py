@@ -257,7 +257,7 @@ class CooperativeController:
         efforts: list[FloatArray] = []
         raw: list[FloatArray] = []
         clipped: list[BoolArray] = []
-        compliance = gains.m_des_inv @ F_c_hat
+        compliance = self.ee_gains.m_des_inv @ F_c_hat  # Eq. 15b: the end-effector impedance's M_des
         for i, (arm, grasp, state) in enumerate(zip(self.arms, self.grasps, inp.arms, strict=True)):
             try:
                 terms = arm.compute(state.q, state.qdot)

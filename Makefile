@@ -1,5 +1,5 @@
 # The MIC suite. Every target sets itself up first; all of them are idempotent.
-#   make demo   -- the main job (arrives with the scenario runner)
+#   make demo   -- the main job: both scenarios with MIC and OIC, recorded, analysed, compared (runs/)
 #   make test   -- set up, build, lint, type-check, run the test suite
 #   make setup  -- only the set-up: venv from requirements.lock, ROS wheel fix-ups, colcon build
 SHELL := /bin/bash
@@ -54,7 +54,7 @@ test: setup lint typecheck
 	@$(ENV) python -m pytest $(PYTEST_ARGS)
 
 demo: setup
-	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make demo', 'the demo arrives with the scenario runner issue'))"
+	@$(ENV) python -m mic_sim_bridge.demo --out runs
 
 bench: setup
 	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make bench', 'see the performance issue'))"

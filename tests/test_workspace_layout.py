@@ -19,7 +19,7 @@ EXECUTABLES = [
 ]
 
 # Registered, but their job belongs to a later piece of work: they say so and exit 2.
-NOT_YET = {"mic_record", "mic_analyze", "mic_run"}
+NOT_YET = {"mic_run"}
 
 
 @pytest.mark.parametrize(("package", "executable"), EXECUTABLES)
@@ -46,7 +46,9 @@ def test_unfinished_executables_say_so_and_fail(
 @pytest.mark.ros
 @pytest.mark.parametrize("signum", [signal.SIGINT, signal.SIGTERM])
 def test_mic_node_starts_and_exits_cleanly_on_a_signal(procs: Processes, signum: int) -> None:
-    proc = procs.start([executable_path("mic_controller", "mic_node")])
+    proc = procs.start(
+        [executable_path("mic_controller", "mic_node"), "--ros-args", "-p", "scenario:=paper_1dof"]
+    )
     assert proc.wait_for_output("[mic_node]", timeout=30), proc.output()
     assert proc.returncode is None, f"mic_node exited early:\n{proc.output()}"
     proc.signal(signum)

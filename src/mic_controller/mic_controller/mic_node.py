@@ -1,34 +1,646 @@
-"""mic_node: the cooperative-manipulation controller as a ROS 2 node.
+"""mic_node: the cooperative-manipulation controller (MIC, OIC or per-arm impedance) on topics.
 
-This version creates the node and its diagnostics publisher and stops cleanly on
-SIGINT/SIGTERM; the control loop (sensors in, efforts out) arrives with the
-"mic_node and mic_run" work and computes no efforts yet.
+    ros2 run mic_controller mic_node --ros-args -p scenario:=paper_1dof [-p law:=oic]
+    ros2 run mic_controller mic_node --ros-args --params-file config/controller/mic_node.yaml
+
+The scenario file is the source of truth for the arm models, the object, the grasps, the
+trajectory and the default gains; parameters override the law, estimator, gains and timing.
+
+Each tick: the latest /joint_states, /<arm>/ft_sensor/wrench, /object/odom (and
+/sim/contact_wrench when the estimator is ``exact``) -> the core -> joint efforts on
+/<arm>/effort_controller/commands and /mic/effort_command (stamped with the sensor time it
+answers), diagnostics on /mic/state. With ``tick_source: sensors`` a tick runs as soon as every
+required topic has delivered the sample of a new time stamp (lockstep with the simulator);
+with ``tick_source: timer`` a timer at ``control_rate_hz`` uses the newest samples.
+
+Safety: an input with NaN/Inf, wrong lengths, unknown joint names or a zero quaternion is
+refused and counted; the law never runs on data older than ``sensor_timeout_s`` (sensor time)
+-- then gravity compensation of the arms is sent instead and a warning names the topic; if
+/joint_states itself stops for ``sensor_timeout_wall_s`` of wall time, nothing is sent (the
+bridge's watchdog holds the arms) until it returns. A non-finite effort never leaves the node.
 """
 
 from __future__ import annotations
 
 import sys
+import time
+from dataclasses import dataclass, field
+from typing import Any
 
+import numpy as np
+from geometry_msgs.msg import Wrench, WrenchStamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64MultiArray
 
-from mic_controller.ros_runtime import run_node
-from mic_msgs.msg import MicState
+from mic_controller import factory, topics
+from mic_controller.core.impedance import ImpedanceGains
+from mic_controller.core.laws import (
+    ArmState,
+    ControllerInput,
+    ControlOutput,
+    CooperativeController,
+    NonFiniteEffortError,
+    ObjectState,
+)
+from mic_controller.core.spatial import quaternion_from_rotation, rotation_from_quaternion
+from mic_controller.core.trajectory import RigidMotion, Trajectory
+from mic_controller.ros_runtime import StartupError, run_node
+from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
+from mic_msgs.msg import EffortCommand, MicState, ObjectReference
+
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+GAIN_NAMES = ("m_des", "k_d", "k_p")
+
+
+def _stamp_ns(msg: Any) -> int:
+    return int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+
+
+@dataclass
+class Latest:
+    """The newest accepted sample of one topic."""
+
+    stamp_ns: int = -1
+    received_wall: float = -1.0
+    value: Any = None
+
+
+@dataclass
+class Counters:
+    ticks: int = 0
+    refused: dict[str, int] = field(default_factory=dict)
+    stale_ticks: int = 0
+    nonfinite_efforts: int = 0
+
+    def refuse(self, topic: str) -> None:
+        self.refused[topic] = self.refused.get(topic, 0) + 1
+
+
+def _vector3(v: Any) -> np.ndarray:
+    return np.array([v.x, v.y, v.z], dtype=np.float64)
+
+
+def _set3(target: Any, values: np.ndarray) -> None:
+    target.x, target.y, target.z = (float(v) for v in values)
+
+
+def _set_wrench(target: Wrench, w: np.ndarray) -> None:
+    _set3(target.force, w[:3])
+    _set3(target.torque, w[3:])
+
+
+def _set_pose(target: Any, position: np.ndarray, rotation: np.ndarray) -> None:
+    _set3(target.position, position)
+    q = quaternion_from_rotation(rotation)
+    target.orientation.x, target.orientation.y, target.orientation.z, target.orientation.w = (
+        float(v) for v in q
+    )
+
+
+class ReferenceHold:
+    """The desired object motion given live by a mic_msgs/ObjectReference: held as given."""
+
+    def __init__(self, motion: RigidMotion) -> None:
+        self.motion = motion
+
+    def sample(self, t: float) -> RigidMotion:
+        return self.motion
 
 
 class MicNode(Node):
-    """The controller node (law: ``mic``, ``oic`` or ``impedance``)."""
+    """The controller node. Thin: parameters, conversions, timing; the law is the core's."""
 
     def __init__(self) -> None:
         super().__init__("mic_node")
-        self._state_pub = self.create_publisher(MicState, "/mic/state", 10)
-        self.get_logger().warning(
-            "mic_node: the control loop is not yet available in this version; "
-            "the node publishes no efforts."
+        scenario_name = self._declare(
+            "scenario",
+            "",
+            "scenario name (config/scenarios) or YAML path: models, grasps, default gains",
         )
+        if not scenario_name:
+            raise StartupError(
+                "mic_node: parameter 'scenario' is required (a name such as paper_1dof, or a YAML path)"
+            )
+        try:
+            self.scenario: Scenario = load_scenario(scenario_name)
+        except ScenarioError as exc:
+            raise StartupError(f"mic_node: parameter 'scenario': {exc}") from None
+        ctl = self.scenario.controller
+        law = self._declare("law", ctl.law, f"control law: {', '.join(LAWS)}")
+        estimator = self._declare(
+            "estimator", ctl.estimator, f"contact-force estimator: {', '.join(ESTIMATORS)}"
+        )
+        filter_hz = self._declare(
+            "estimator_filter_hz",
+            ctl.estimator_filter_hz or 0.0,
+            "low-pass cutoff of the estimate [Hz]; 0 = none",
+            minimum=0.0,
+        )
+        gains = {}
+        for prefix, spec in (("object", ctl.object_gains), ("ee", ctl.ee_gains)):
+            for name in GAIN_NAMES:
+                gains[f"{prefix}_{name}"] = self._declare(
+                    f"{prefix}_{name}",
+                    [float(v) for v in getattr(spec, name)],
+                    f"{prefix} impedance {name}, diagonal over (x, y, z, rx, ry, rz); live-changeable",
+                )
+        self.tick_source = self._declare(
+            "tick_source",
+            "sensors",
+            "sensors: a tick per new sensor stamp (lockstep); timer: at control_rate_hz",
+        )
+        rate = self._declare(
+            "control_rate_hz",
+            self.scenario.physics.control_rate_hz,
+            "timer tick rate [Hz]",
+            minimum=1.0,
+        )
+        self.sensor_timeout_ns = round(
+            1e9
+            * self._declare(
+                "sensor_timeout_s",
+                0.05,
+                "oldest sensor sample (sensor time) the law may use [s]",
+                minimum=0.0,
+            )
+        )
+        self.sensor_timeout_wall = self._declare(
+            "sensor_timeout_wall_s",
+            0.5,
+            "no /joint_states for this long (wall clock): stop commanding [s]",
+            minimum=0.0,
+        )
+        self.publish_per_arm = self._declare(
+            "publish_per_arm", True, "also publish /<arm>/effort_controller/commands"
+        )
+        if law not in LAWS:
+            raise StartupError(
+                f"mic_node: parameter 'law' must be one of {', '.join(LAWS)}, got {law!r}"
+            )
+        if estimator not in ESTIMATORS:
+            raise StartupError(
+                f"mic_node: parameter 'estimator' must be one of {', '.join(ESTIMATORS)}, got {estimator!r}"
+            )
+        if self.tick_source not in ("sensors", "timer"):
+            raise StartupError(
+                f"mic_node: parameter 'tick_source' must be sensors or timer, got {self.tick_source!r}"
+            )
+        try:
+            object_gains = self._gains("object", gains)
+            ee_gains = self._gains("ee", gains)
+        except ValueError as exc:
+            raise StartupError(f"mic_node: {exc}") from None
+        scenario = self.scenario
+        if filter_hz > 0.0:
+            from dataclasses import replace  # noqa: PLC0415
+
+            scenario = replace(
+                scenario, controller=replace(ctl, estimator_filter_hz=float(filter_hz))
+            )
+        try:
+            self.controller: CooperativeController = factory.controller(
+                scenario, law, estimator, object_gains, ee_gains
+            )
+        except ValueError as exc:
+            raise StartupError(f"mic_node: cannot build the controller: {exc}") from None
+        self.trajectory: Trajectory = factory.trajectory(scenario.trajectory)
+        self.law = str(law)
+        self.estimator = str(estimator)
+        self.needs_contact = estimator == "exact"
+
+        # Joint bookkeeping: /joint_states names "<arm>_<joint>", per-arm command order.
+        self.arm_names = [a.name for a in scenario.arms]
+        self.arm_joints = [
+            [topics.joint_state_name(a.name, j) for j in a.joints] for a in scenario.arms
+        ]
+        self.all_joints = [j for joints in self.arm_joints for j in joints]
+        self._name_order: tuple[str, ...] = ()
+        self._index: np.ndarray = np.zeros(0, dtype=int)
+
+        self.latest: dict[str, Latest] = {
+            topics.JOINT_STATES: Latest(),
+            topics.OBJECT_ODOM: Latest(),
+        }
+        for arm in self.arm_names:
+            self.latest[topics.ft_wrench(arm)] = Latest()
+        if self.needs_contact:
+            self.latest[topics.CONTACT_WRENCH] = Latest()
+        self.counters = Counters()
+        self._last_tick_ns = -1
+        self._warned: set[str] = set()
+        self._commanding = True
+
+        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, QOS)
+        self.create_subscription(Odometry, topics.OBJECT_ODOM, self._on_odom, QOS)
+        for arm in self.arm_names:
+            self.create_subscription(
+                WrenchStamped,
+                topics.ft_wrench(arm),
+                self._wrench_callback(topics.ft_wrench(arm)),
+                QOS,
+            )
+        if self.needs_contact:
+            self.create_subscription(
+                WrenchStamped,
+                topics.CONTACT_WRENCH,
+                self._wrench_callback(topics.CONTACT_WRENCH),
+                QOS,
+            )
+        self.create_subscription(ObjectReference, topics.OBJECT_REFERENCE, self._on_reference, QOS)
+        self.pub_arm = [
+            self.create_publisher(Float64MultiArray, topics.effort_commands(a), QOS)
+            for a in self.arm_names
+        ]
+        self.pub_cmd = self.create_publisher(EffortCommand, topics.EFFORT_COMMAND, QOS)
+        self.pub_state = self.create_publisher(MicState, topics.MIC_STATE, QOS)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        if self.tick_source == "timer":
+            self.create_timer(1.0 / rate, self._on_timer)
+        # Wall clock (steady), not sim time: sim time stops exactly when the simulator does.
+        self.create_timer(0.1, self._check_liveness, clock=Clock(clock_type=ClockType.STEADY_TIME))
+        self.get_logger().info(
+            f"scenario {scenario.name}: law {self.law}, estimator {self.estimator}, {len(self.arm_names)} arm(s) "
+            f"({', '.join(self.arm_names)}), ticks from {self.tick_source}"
+        )
+
+    # ----------------------------------------------------------------- parameters
+    def _declare(
+        self, name: str, default: Any, description: str, minimum: float | None = None
+    ) -> Any:
+        descriptor = ParameterDescriptor(description=description)
+        if minimum is not None:
+            descriptor.floating_point_range = [
+                FloatingPointRange(from_value=float(minimum), to_value=1e12, step=0.0)
+            ]
+        try:
+            value = self.declare_parameter(name, default, descriptor).value
+        except Exception as exc:  # rclpy raises several types for a mistyped or out-of-range value
+            raise StartupError(f"mic_node: parameter '{name}': {exc}") from None
+        if isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        if minimum is not None and (not np.isfinite(value) or value < minimum):
+            raise StartupError(
+                f"mic_node: parameter '{name}' must be >= {minimum:g}, got {value!r}"
+            )
+        return value
+
+    def _gains(self, prefix: str, values: dict[str, Any]) -> ImpedanceGains:
+        arrays = {}
+        for name in GAIN_NAMES:
+            key = f"{prefix}_{name}"
+            value = np.asarray(values[key], dtype=np.float64)
+            if value.shape != (6,) or not np.all(np.isfinite(value)):
+                raise ValueError(
+                    f"parameter '{key}' must be 6 finite numbers, got {list(values[key])}"
+                )
+            arrays[name] = value
+        try:
+            return ImpedanceGains.from_values(arrays["m_des"], arrays["k_d"], arrays["k_p"])
+        except ValueError as exc:
+            raise ValueError(f"parameters '{prefix}_*': {exc}") from None
+
+    def _on_set_parameters(self, params: list[Parameter]) -> SetParametersResult:
+        """Gains can change live; anything else (and a bad gain) is refused with the reason."""
+        updates: dict[str, dict[str, Any]] = {"object": {}, "ee": {}}
+        for p in params:
+            prefix, _, name = p.name.partition("_")
+            if prefix in updates and name in GAIN_NAMES:
+                if (
+                    p.type_ not in (ParameterType.PARAMETER_DOUBLE_ARRAY, Parameter.Type.DOUBLE_ARRAY)
+                ):
+                    return SetParametersResult(
+                        successful=False, reason=f"{p.name} must be an array of 6 doubles"
+                    )
+                updates[prefix][name] = list(p.value)
+            elif p.name != "use_sim_time":
+                return SetParametersResult(
+                    successful=False, reason=f"{p.name} cannot be changed while running"
+                )
+        new: dict[str, ImpedanceGains] = {}
+        for prefix, changed in updates.items():
+            if not changed:
+                continue
+            current = (
+                self.controller.object_gains if prefix == "object" else self.controller.ee_gains
+            )
+            values = {f"{prefix}_{n}": list(np.diag(getattr(current, n))) for n in GAIN_NAMES}
+            values.update({f"{prefix}_{n}": v for n, v in changed.items()})
+            try:
+                new[prefix] = self._gains(prefix, values)
+            except ValueError as exc:
+                return SetParametersResult(successful=False, reason=str(exc))
+        if "object" in new:
+            self.controller.object_gains = new["object"]
+        if "ee" in new:
+            self.controller.ee_gains = new["ee"]
+        if new:
+            self.get_logger().info(f"gains changed: {', '.join(p.name for p in params)}")
+        return SetParametersResult(successful=True)
+
+    # ----------------------------------------------------------------- inputs
+    def _refuse(self, topic: str, reason: str) -> None:
+        self.counters.refuse(topic)
+        key = f"refused:{topic}:{reason.split(':', maxsplit=1)[0]}"
+        if key not in self._warned:
+            self._warned.add(key)
+            self.get_logger().warning(
+                f"{topic}: sample refused: {reason} (counted; further ones silently)"
+            )
+
+    def _on_joints(self, msg: JointState) -> None:
+        names = tuple(msg.name)
+        if names != self._name_order:
+            missing = [n for n in self.all_joints if n not in names]
+            if missing:
+                self._refuse(topics.JOINT_STATES, f"unknown joint names: {missing[:3]} missing")
+                return
+            self._name_order = names
+            self._index = np.array([names.index(n) for n in self.all_joints])
+        position, velocity = (
+            np.asarray(msg.position, dtype=np.float64),
+            np.asarray(msg.velocity, dtype=np.float64),
+        )
+        if position.shape != (len(names),) or velocity.shape != (len(names),):
+            self._refuse(
+                topics.JOINT_STATES,
+                f"wrong lengths: {len(names)} names, {position.size} positions, {velocity.size} velocities",
+            )
+            return
+        q, qdot = position[self._index], velocity[self._index]
+        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
+            self._refuse(topics.JOINT_STATES, "non-finite position or velocity")
+            return
+        self._store(topics.JOINT_STATES, msg, (q, qdot))
+
+    def _on_odom(self, msg: Odometry) -> None:
+        p = msg.pose.pose
+        try:
+            rotation = rotation_from_quaternion(
+                np.array([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
+            )
+        except ValueError as exc:
+            self._refuse(topics.OBJECT_ODOM, str(exc))
+            return
+        position = _vector3(p.position)
+        body_twist = np.concatenate(
+            [_vector3(msg.twist.twist.linear), _vector3(msg.twist.twist.angular)]
+        )
+        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(body_twist))):
+            self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist")
+            return
+        # nav_msgs/Odometry: twist in child_frame_id (the object's body frame) -> world.
+        twist = np.concatenate([rotation @ body_twist[:3], rotation @ body_twist[3:]])
+        self._store(topics.OBJECT_ODOM, msg, ObjectState(position, rotation, twist))
+
+    def _wrench_callback(self, topic: str) -> Any:
+        def callback(msg: WrenchStamped) -> None:
+            w = np.concatenate([_vector3(msg.wrench.force), _vector3(msg.wrench.torque)])
+            if not np.all(np.isfinite(w)):
+                self._refuse(topic, "non-finite wrench")
+                return
+            if msg.header.frame_id not in ("", topics.WORLD_FRAME):
+                self._refuse(
+                    topic,
+                    f"frame_id {msg.header.frame_id!r}: wrenches must be in {topics.WORLD_FRAME!r}",
+                )
+                return
+            self._store(topic, msg, w)
+
+        return callback
+
+    def _on_reference(self, msg: ObjectReference) -> None:
+        p = msg.pose
+        try:
+            rotation = rotation_from_quaternion(
+                np.array([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
+            )
+        except ValueError as exc:
+            self._refuse(topics.OBJECT_REFERENCE, str(exc))
+            return
+        twist = np.concatenate([_vector3(msg.twist.linear), _vector3(msg.twist.angular)])
+        accel = np.concatenate([_vector3(msg.accel.linear), _vector3(msg.accel.angular)])
+        position = _vector3(p.position)
+        if not all(np.all(np.isfinite(a)) for a in (twist, accel, position)):
+            self._refuse(topics.OBJECT_REFERENCE, "non-finite reference")
+            return
+        self.trajectory = ReferenceHold(RigidMotion(position, rotation, twist, accel))
+        self.get_logger().info(
+            f"object reference replaced from {topics.OBJECT_REFERENCE}: position {position.round(4).tolist()}"
+        )
+
+    def _store(self, topic: str, msg: Any, value: Any) -> None:
+        latest = self.latest[topic]
+        latest.stamp_ns = _stamp_ns(msg)
+        latest.received_wall = time.monotonic()
+        latest.value = value
+        if self.tick_source == "sensors":
+            self._maybe_tick()
+
+    # ----------------------------------------------------------------- ticking
+    def _maybe_tick(self) -> None:
+        """Run a tick when every required topic holds a sample of the newest stamp."""
+        stamp = self.latest[topics.JOINT_STATES].stamp_ns
+        if stamp <= self._last_tick_ns:
+            return
+        if all(s.stamp_ns == stamp for s in self.latest.values()):
+            self._tick(stamp)
+            return
+        # Some topic is behind. Wait for it, unless it is too far behind: then it is stale.
+        if any(stamp - s.stamp_ns > self.sensor_timeout_ns for s in self.latest.values()):
+            self._tick(stamp)
+
+    def _on_timer(self) -> None:
+        stamp = self.latest[topics.JOINT_STATES].stamp_ns
+        if stamp > self._last_tick_ns:
+            self._tick(stamp)
+
+    def _check_liveness(self) -> None:
+        joints = self.latest[topics.JOINT_STATES]
+        if joints.received_wall < 0.0:
+            return
+        silent = time.monotonic() - joints.received_wall
+        if silent > self.sensor_timeout_wall and self._commanding:
+            self._commanding = False
+            self.get_logger().warning(
+                f"{topics.JOINT_STATES}: no sample for {silent:.2f} s: not commanding until it returns"
+            )
+
+    def _tick(self, stamp: int) -> None:
+        started = time.perf_counter()
+        self._last_tick_ns = stamp
+        if not self._commanding:
+            self._commanding = True
+            self.get_logger().info(f"{topics.JOINT_STATES}: samples are back: commanding again")
+        stale = [
+            t
+            for t, s in self.latest.items()
+            if s.value is None or stamp - s.stamp_ns > self.sensor_timeout_ns
+        ]
+        q_all, qdot_all = self.latest[topics.JOINT_STATES].value
+        arms_q = self._split(q_all)
+        status = 0
+        output: ControlOutput | None = None
+        if stale:
+            status |= MicState.STATUS_STALE_SENSORS
+            self.counters.stale_ticks += 1
+            for topic in stale:
+                if f"stale:{topic}" not in self._warned:
+                    self._warned.add(f"stale:{topic}")
+                    self.get_logger().warning(
+                        f"{topic}: stale or missing (older than {self.sensor_timeout_ns * 1e-9:g} s of sensor time): "
+                        "sending gravity compensation, not the law"
+                    )
+            efforts = self._gravity(arms_q)
+        else:
+            for topic in list(self._warned):
+                if topic.startswith("stale:"):
+                    self._warned.discard(topic)
+                    self.get_logger().info(f"{topic[6:]}: fresh again: the law is back in control")
+            try:
+                output = self.controller.step(self._inputs(stamp, arms_q, self._split(qdot_all)))
+                efforts = output.efforts
+            except NonFiniteEffortError as exc:
+                status |= MicState.STATUS_NONFINITE_OUTPUT
+                self.counters.nonfinite_efforts += 1
+                self.get_logger().error(
+                    f"{exc}: sending gravity compensation instead", throttle_duration_sec=1.0
+                )
+                efforts = self._gravity(arms_q)
+            except ValueError as exc:
+                status |= MicState.STATUS_INPUT_REJECTED
+                self.get_logger().error(f"tick refused: {exc}", throttle_duration_sec=1.0)
+                efforts = self._gravity(arms_q)
+        if not all(np.all(np.isfinite(e)) for e in efforts):  # the last guard before the wire
+            status |= MicState.STATUS_NONFINITE_OUTPUT
+            efforts = [np.zeros_like(e) for e in efforts]
+        self._publish(stamp, efforts, output, status, time.perf_counter() - started)
+        self.counters.ticks += 1
+
+    def _split(self, values: np.ndarray) -> list[np.ndarray]:
+        out, offset = [], 0
+        for joints in self.arm_joints:
+            out.append(values[offset : offset + len(joints)])
+            offset += len(joints)
+        return out
+
+    def _gravity(self, arms_q: list[np.ndarray]) -> list[np.ndarray]:
+        efforts = []
+        for arm, q in zip(self.controller.arms, arms_q, strict=True):
+            tau = arm.gravity_torque(q)
+            limit = arm.effort_limits
+            efforts.append(np.where(limit > 0, np.clip(tau, -limit, limit), tau))
+        return efforts
+
+    def _inputs(
+        self, stamp: int, arms_q: list[np.ndarray], arms_qdot: list[np.ndarray]
+    ) -> ControllerInput:
+        t = stamp * 1e-9
+        arms = [
+            ArmState(q, qd, self.latest[topics.ft_wrench(name)].value)
+            for name, q, qd in zip(self.arm_names, arms_q, arms_qdot, strict=True)
+        ]
+        contact = self.latest[topics.CONTACT_WRENCH].value if self.needs_contact else None
+        return ControllerInput(
+            t, self.latest[topics.OBJECT_ODOM].value, arms, self.trajectory.sample(t), contact
+        )
+
+    def _publish(
+        self,
+        stamp: int,
+        efforts: list[np.ndarray],
+        output: ControlOutput | None,
+        status: int,
+        compute_s: float,
+    ) -> None:
+        sec, nanosec = divmod(stamp, 1_000_000_000)
+        if self.publish_per_arm:
+            for pub, e in zip(self.pub_arm, efforts, strict=True):
+                pub.publish(Float64MultiArray(data=e.tolist()))
+        cmd = EffortCommand()
+        cmd.header.stamp.sec, cmd.header.stamp.nanosec = int(sec), int(nanosec)
+        cmd.joint_names = self.all_joints
+        cmd.effort = np.concatenate(efforts).tolist()
+        self.pub_cmd.publish(cmd)
+        self.pub_state.publish(self._state_message(cmd, efforts, output, status, compute_s))
+
+    def _state_message(
+        self,
+        cmd: EffortCommand,
+        efforts: list[np.ndarray],
+        output: ControlOutput | None,
+        status: int,
+        compute_s: float,
+    ) -> MicState:
+        msg = MicState()
+        msg.header.stamp = cmd.header.stamp
+        msg.header.frame_id = topics.WORLD_FRAME
+        msg.law, msg.estimator, msg.tick = self.law, self.estimator, self.counters.ticks
+        msg.arm_names = self.arm_names
+        msg.joint_names = self.all_joints
+        msg.effort_commanded = cmd.effort
+        msg.compute_time_s = compute_s
+        obj = self.latest[topics.OBJECT_ODOM].value
+        if obj is not None:
+            _set_pose(msg.object_pose, obj.position, obj.rotation)
+            t = cmd.header.stamp.sec + 1e-9 * cmd.header.stamp.nanosec
+            desired = self.trajectory.sample(t)
+            _set_pose(msg.object_pose_desired, desired.position, desired.rotation)
+        if output is None:
+            msg.effort_unsaturated = cmd.effort
+            msg.effort_saturated = [False] * len(cmd.effort)
+            msg.status = status
+            return msg
+        d = output.diagnostics
+        if output.any_saturated:
+            status |= MicState.STATUS_EFFORT_SATURATED
+        if d.grasp_regularized:
+            status |= MicState.STATUS_GRASP_REGULARIZED
+        if d.jacobian_damped:
+            status |= MicState.STATUS_JACOBIAN_DAMPED
+        msg.status = status
+        msg.effort_unsaturated = np.concatenate(output.efforts_unsaturated).tolist()
+        msg.effort_saturated = [bool(v) for v in np.concatenate(output.saturated)]
+        _set3(msg.object_position_error, d.object_error[:3])
+        _set3(msg.object_orientation_error, d.object_error[3:])
+        _set3(msg.object_twist_error.linear, d.object_error_rate[:3])
+        _set3(msg.object_twist_error.angular, d.object_error_rate[3:])
+        _set_wrench(msg.contact_wrench_estimated, d.contact_wrench_estimated)
+        _set_wrench(msg.object_wrench_required, d.object_wrench_required)
+        msg.grasp_condition_number = float(d.grasp_condition_number)
+        msg.grasp_regularization = float(d.grasp_regularization)
+        msg.jacobian_damping = [float(v) for v in d.jacobian_damping]
+        for i, name in enumerate(self.arm_names):
+            required, internal, measured = Wrench(), Wrench(), Wrench()
+            _set_wrench(required, d.ee_wrench_required[i])
+            _set_wrench(internal, d.ee_wrench_internal[i])
+            _set_wrench(measured, self.latest[topics.ft_wrench(name)].value)
+            msg.ee_wrench_required.append(required)
+            msg.ee_wrench_internal.append(internal)
+            msg.ee_wrench_measured.append(measured)
+            position_error, orientation_error = (
+                type(msg.object_position_error)(),
+                type(msg.object_position_error)(),
+            )
+            _set3(position_error, d.ee_error[i, :3])
+            _set3(orientation_error, d.ee_error[i, 3:])
+            msg.ee_position_error.append(position_error)
+            msg.ee_orientation_error.append(orientation_error)
+        return msg
 
 
 def main(args: list[str] | None = None) -> int:
-    return run_node(MicNode, args if args is not None else sys.argv)
+    return run_node(MicNode, args if args is not None else sys.argv, executor_kind="events")
 
 
 if __name__ == "__main__":

@@ -1,14 +1,408 @@
-"""mic_run: runs a scenario end to end (not yet available)."""
+"""mic_run: run one scenario end to end, recorded, and report it.
+
+    ros2 run mic_sim_bridge mic_run --scenario paper_1dof --law mic [--duration 10] [--out runs/]
+
+Starts ``mic_record``, ``sim_node`` and ``mic_node`` as child processes on a ROS domain of
+its own, shows progress in sim time, stops them cleanly when the scenario's duration has been
+simulated, and prints where the MCAP file is and the run's headline metrics (from
+``mic_analyze``). A child that fails stops the others; its error is shown and mic_run exits
+non-zero. Ctrl-C (SIGINT) or SIGTERM stops everything cleanly and keeps the recording.
+"""
 
 from __future__ import annotations
 
+import argparse
+import contextlib
+import fcntl
+import json
+import os
+import signal
+import subprocess
 import sys
+import time
+from collections.abc import Iterator
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import IO, Any
 
-from mic_controller.cli import not_yet_available
+from mic_controller import topics
+from mic_controller.scenario import ESTIMATORS, LAWS, ScenarioError, load_scenario
+
+DOMAIN_RANGE = (120, 230)  # ROS_DOMAIN_IDs mic_run picks from (tests use 20-99)
+SENSOR_TOPICS = (
+    topics.CLOCK,
+    topics.JOINT_STATES,
+    topics.OBJECT_ODOM,
+    topics.CONTACT_WRENCH,
+    topics.SIM_STATUS,
+)
 
 
-def main() -> int:
-    return not_yet_available("mic_run", "see the 'mic_node and mic_run' issue")
+class RunError(Exception):
+    """The run cannot go on; the message is for the user (one or a few lines)."""
+
+
+def executable(package: str, name: str) -> Path:
+    """What ``ros2 run <package> <name>`` would start."""
+    from ament_index_python.packages import PackageNotFoundError, get_package_prefix  # noqa: PLC0415
+
+    try:
+        path = Path(get_package_prefix(package)) / "lib" / package / name
+    except PackageNotFoundError:
+        raise RunError(f"package {package} is not installed (source install/setup.bash?)") from None
+    if not path.is_file():
+        raise RunError(f"{package}/{name} is not installed at {path}")
+    return path
+
+
+@contextlib.contextmanager
+def private_domain() -> Iterator[int]:
+    """A ROS_DOMAIN_ID no other mic_run on this machine holds (a file lock), for the run's life."""
+    lock_dir = Path("/tmp/mic_run_domains")
+    lock_dir.mkdir(exist_ok=True)
+    for domain in range(*DOMAIN_RANGE):
+        handle = (lock_dir / f"{domain}.lock").open("w")
+        try:
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            continue
+        try:
+            yield domain
+        finally:
+            handle.close()
+        return
+    raise RunError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE}")
+
+
+@dataclass
+class Child:
+    name: str
+    popen: subprocess.Popen[bytes]
+    log: Path
+    handle: IO[bytes]
+
+    def alive(self) -> bool:
+        return self.popen.poll() is None
+
+    def tail(self, lines: int = 15) -> str:
+        text = self.log.read_text(errors="replace").splitlines()
+        return "\n".join(f"    {line}" for line in text[-lines:])
+
+    def stop(self, timeout: float = 10.0) -> int:
+        if self.alive():
+            self.popen.send_signal(signal.SIGINT)
+        try:
+            code = self.popen.wait(timeout=timeout)
+        except subprocess.TimeoutExpired:
+            self.popen.kill()
+            code = self.popen.wait(timeout=5.0)
+        self.handle.close()
+        return code
+
+
+@dataclass
+class Run:
+    args: argparse.Namespace
+    out_dir: Path
+    env: dict[str, str]
+    children: list[Child] = field(default_factory=list)
+
+    def start(self, name: str, cmd: list[str | Path]) -> Child:
+        log = self.out_dir / f"{name}.log"
+        handle = log.open("wb")
+        popen = subprocess.Popen(
+            [str(c) for c in cmd],
+            stdout=handle,
+            stderr=subprocess.STDOUT,
+            stdin=subprocess.DEVNULL,
+            env=self.env,
+            start_new_session=True,  # Ctrl-C on the terminal reaches mic_run only
+        )
+        child = Child(name, popen, log, handle)
+        self.children.append(child)
+        return child
+
+    def failed_child(self) -> Child | None:
+        return next((c for c in self.children if not c.alive()), None)
+
+    def stop_all(self) -> dict[str, int]:
+        codes = {}
+        # Controller first (no more commands), then the simulator, the recorder last.
+        for name in ("mic_node", "sim_node", "mic_record"):
+            for child in self.children:
+                if child.name == name:
+                    codes[name] = child.stop()
+        return codes
+
+
+class Progress:
+    """A progress bar in sim time on a terminal, plain lines (every 10 %) otherwise."""
+
+    def __init__(self, duration: float) -> None:
+        self.duration = duration
+        self.tty = sys.stdout.isatty()
+        self._last_decile = -1
+
+    def show(self, sim_time: float, wall: float) -> None:
+        fraction = min(1.0, sim_time / self.duration) if self.duration > 0 else 1.0
+        rtf = sim_time / wall if wall > 0 else 0.0
+        if self.tty:
+            bar = "#" * int(30 * fraction)
+            print(
+                f"\r  [{bar:<30}] {sim_time:6.2f} / {self.duration:.2f} s sim  ({rtf:4.2f}x real time)",
+                end="",
+                flush=True,
+            )
+        elif int(10 * fraction) > self._last_decile:
+            self._last_decile = int(10 * fraction)
+            print(
+                f"  {100 * fraction:3.0f} %  {sim_time:6.2f} / {self.duration:.2f} s sim  ({rtf:4.2f}x real time)",
+                flush=True,
+            )
+
+    def done(self) -> None:
+        if self.tty:
+            print()
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog="mic_run", description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--scenario", required=True, help="scenario name (config/scenarios) or YAML file"
+    )
+    parser.add_argument(
+        "--law", choices=LAWS, default=None, help="control law (default: the scenario's)"
+    )
+    parser.add_argument(
+        "--estimator", choices=ESTIMATORS, default=None, help="contact-force estimator"
+    )
+    parser.add_argument(
+        "--duration", type=float, default=None, help="sim time to run [s] (default: the scenario's)"
+    )
+    parser.add_argument(
+        "--out", type=Path, default=Path("runs"), help="directory for the run (default: runs/)"
+    )
+    parser.add_argument("--name", default=None, help="run name (default: <scenario>_<law>)")
+    parser.add_argument(
+        "--realtime", action="store_true", help="step on the wall clock instead of lockstep"
+    )
+    parser.add_argument(
+        "--no-analyze", action="store_true", help="do not run mic_analyze at the end"
+    )
+    parser.add_argument(
+        "--start-timeout",
+        type=float,
+        default=60.0,
+        help="wall seconds for the processes to connect",
+    )
+    args = parser.parse_args(argv)
+    if args.duration is not None and not args.duration > 0:
+        parser.error(f"--duration must be > 0, got {args.duration}")
+    return args
+
+
+def wait_for_recorder(node: Any, run: Run, deadline: float) -> None:
+    """Until mic_record subscribes to every sensor topic (so that no tick goes unrecorded)."""
+    while time.monotonic() < deadline:
+        subscribed = [
+            t
+            for t in SENSOR_TOPICS
+            if any(
+                info.node_name == "mic_record" for info in node.get_subscriptions_info_by_topic(t)
+            )
+        ]
+        if len(subscribed) == len(SENSOR_TOPICS):
+            return
+        failed = run.failed_child()
+        if failed is not None:
+            raise RunError(
+                f"{failed.name} exited with status {failed.popen.returncode} while starting:\n{failed.tail()}"
+            )
+        time.sleep(0.05)
+    raise RunError("mic_record did not subscribe to the simulator's topics in time")
+
+
+def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
+    try:
+        scenario = load_scenario(args.scenario)
+    except ScenarioError as exc:
+        raise RunError(str(exc)) from None
+    law = args.law or scenario.controller.law
+    duration = args.duration or scenario.duration_s
+    ticks = round(duration * scenario.physics.control_rate_hz)
+    name = args.name or f"{scenario.name}_{law}" + (f"_{args.estimator}" if args.estimator else "")
+    out_dir = args.out / name
+    out_dir.mkdir(parents=True, exist_ok=True)
+    mcap = out_dir / f"{name}.mcap"
+    if mcap.exists():
+        mcap.unlink()  # a re-run replaces the previous recording of the same name
+    scenario_file = str(scenario.source)
+
+    import rclpy  # noqa: PLC0415 - only once the arguments are known good
+
+    with private_domain() as domain:
+        env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+        os.environ["ROS_DOMAIN_ID"] = str(domain)
+        run = Run(args, out_dir, env)
+        print(
+            f"mic_run: {scenario.name} with {law}, {duration:g} s of sim time "
+            f"({'real time' if args.realtime else 'lockstep'}), ROS_DOMAIN_ID={domain}",
+            flush=True,
+        )
+        rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+        node = rclpy.create_node("mic_run")
+        from mic_msgs.msg import SimStatus  # noqa: PLC0415
+
+        latest: dict[str, Any] = {}
+        node.create_subscription(
+            SimStatus, topics.SIM_STATUS, lambda m: latest.update(status=m), 10
+        )
+        started = time.monotonic()
+        deadline = started + args.start_timeout
+        try:
+            run.start(
+                "mic_record",
+                [
+                    executable("mic_controller", "mic_record"),
+                    "-o",
+                    mcap,
+                    "--scenario",
+                    scenario.name,
+                ],
+            )
+            run.start(
+                "sim_node",
+                [
+                    executable("mic_sim_bridge", "sim_node"),
+                    "--ros-args",
+                    "-p",
+                    f"scenario:={scenario_file}",
+                    "-p",
+                    f"mode:={'realtime' if args.realtime else 'lockstep'}",
+                    "-p",
+                    f"max_ticks:={ticks}",
+                    "-p",
+                    "status_period_ticks:=100",
+                ],
+            )
+            wait_for_recorder(node, run, deadline)
+            mic_args = [
+                "-p",
+                f"scenario:={scenario_file}",
+                "-p",
+                f"law:={law}",
+                "-p",
+                "use_sim_time:=true",
+            ]
+            if args.estimator:
+                mic_args += ["-p", f"estimator:={args.estimator}"]
+            if args.realtime:
+                mic_args += ["-p", "tick_source:=timer"]
+            run.start(
+                "mic_node", [executable("mic_controller", "mic_node"), "--ros-args", *mic_args]
+            )
+            progress = Progress(duration)
+            sim_started = None
+            while not stop["now"]:
+                rclpy.spin_once(node, timeout_sec=0.1)
+                failed = run.failed_child()
+                if failed is not None:
+                    progress.done()
+                    raise RunError(
+                        f"{failed.name} exited with status {failed.popen.returncode}:\n{failed.tail()}"
+                    )
+                status = latest.get("status")
+                if status is None:
+                    if time.monotonic() > deadline:
+                        raise RunError("the simulator published no status in time")
+                    continue
+                if status.tick > 0 and sim_started is None:
+                    sim_started = time.monotonic()
+                progress.show(
+                    status.tick / scenario.physics.control_rate_hz,
+                    time.monotonic() - (sim_started or time.monotonic()),
+                )
+                if status.tick >= ticks:
+                    break
+            progress.done()
+            wall = time.monotonic() - (sim_started or started)
+        except RunError:
+            run.stop_all()
+            raise
+        finally:
+            node.destroy_node()
+            rclpy.shutdown()
+        codes = run.stop_all()
+    interrupted = stop["now"]
+    bad = {n: c for n, c in codes.items() if c != 0}
+    print(f"mic_run: {'interrupted; ' if interrupted else ''}recording: {mcap}")
+    print(f"mic_run: logs: {out_dir}/{{sim_node,mic_node,mic_record}}.log")
+    if bad:
+        details = "\n".join(
+            f"  {n} exited with status {c}:\n{next(ch for ch in run.children if ch.name == n).tail()}"
+            for n, c in bad.items()
+        )
+        raise RunError(f"a child did not stop cleanly:\n{details}")
+    if not interrupted:
+        print(
+            f"mic_run: {duration:g} s of sim time in {wall:.1f} s of wall time ({duration / wall:.2f}x real time)"
+        )
+    if not args.no_analyze and mcap.exists():
+        report = subprocess.run(
+            [str(executable("mic_controller", "mic_analyze")), str(mcap), "--json"],
+            capture_output=True,
+            text=True,
+            check=False,
+        )
+        if report.returncode == 0:
+            (out_dir / "metrics.json").write_text(report.stdout)
+            print_headline(report.stdout)
+        else:
+            print(
+                f"mic_run: mic_analyze could not read the run:\n{report.stderr.strip()}",
+                file=sys.stderr,
+            )
+    return 130 if interrupted else 0
+
+
+HEADLINE = ("t_contact_s", "e_final_m", "fc_min_n", "fc_pp_n", "osc_freq_hz", "f_applied_max_n")
+
+
+def print_headline(report: str) -> None:
+    try:
+        data = json.loads(report)
+    except json.JSONDecodeError:
+        return
+    runs = data.get("runs", [data]) if isinstance(data, dict) else data
+    for run in runs:
+        metrics = run.get("metrics", run) if isinstance(run, dict) else {}
+        shown = {k: metrics[k] for k in HEADLINE if k in metrics}
+        if not shown:
+            shown = {k: v for k, v in list(metrics.items())[:8] if not isinstance(v, dict | list)}
+        print("mic_run: " + ", ".join(f"{k} = {_fmt(v)}" for k, v in shown.items()))
+
+
+def _fmt(value: Any) -> str:
+    return f"{value:.4g}" if isinstance(value, float) else str(value)
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parse_args(argv)
+    stop = {"now": False}
+
+    def request_stop(signum: int, _frame: object) -> None:
+        if not stop["now"]:
+            print("\nmic_run: stopping (the recording is kept)...", file=sys.stderr, flush=True)
+        stop["now"] = True
+
+    signal.signal(signal.SIGINT, request_stop)
+    signal.signal(signal.SIGTERM, request_stop)
+    try:
+        return execute(args, stop)
+    except RunError as exc:
+        print(f"mic_run: {exc}", file=sys.stderr)
+        return 1
 
 
 if __name__ == "__main__":

@@ -19,6 +19,7 @@ from std_msgs.msg import Float64MultiArray
 
 from harness import HELPERS, REPO, Proc, Processes, TopicProbe, executable_path
 from mic_controller import topics
+from mic_controller.scenario import read_yaml
 from mic_msgs.msg import EffortCommand, SimStatus
 
 pytestmark = pytest.mark.ros
@@ -160,11 +161,11 @@ def test_gravity_compensation_keeps_the_dual_arm_box_still(
     procs: Processes, probe: TopicProbe
 ) -> None:
     """A test controller sends g(q) + J^T (share of the box's weight), from Pinocchio, for 2 s of sim
-    time: the box may only settle into its grasp springs (m g / 2 over 2e4 N/m = 0.5 mm)."""
+    time (stiff grasps): the box may only settle into its springs (m g / 2 over 2e4 N/m = 0.5 mm)."""
     odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
     joints = probe.subscribe(topics.JOINT_STATES, JointState)
-    sim = start_sim(procs, "dual_arm_box", "max_ticks:=2000", probe=probe)
-    echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
+    sim = start_sim(procs, "dual_arm_box_stiff", "max_ticks:=2000", probe=probe)
+    echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box_stiff")
     assert probe.spin_until(lambda: len(odom) >= 2001, 90.0, [sim, echo]), sim.output()[-2000:]
     start, end = odom[0].pose.pose.position, odom[-1].pose.pose.position
     drift = np.array([end.x - start.x, end.y - start.y, end.z - start.z])
@@ -178,7 +179,7 @@ def test_two_lockstep_runs_give_bitwise_identical_sensor_streams(
     procs: Processes, probe: TopicProbe, tmp_path: Path
 ) -> None:
     # Noise on: the seeded noise must repeat too.
-    data = yaml.safe_load((REPO / "config/scenarios/dual_arm_box.yaml").read_text())
+    data = read_yaml((REPO / "config/scenarios/dual_arm_box.yaml").read_text())
     data["sensors"] = {
         "seed": 3,
         "joint_position_noise": 1e-4,
@@ -240,12 +241,12 @@ def test_the_watchdog_holds_the_arms_when_commands_stop_and_releases_when_they_r
 ) -> None:
     status = probe.subscribe(topics.SIM_STATUS, SimStatus)
     odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
-    sim = start_sim(procs, "dual_arm_box", "status_period_ticks:=20", probe=probe)
+    sim = start_sim(procs, "dual_arm_box_stiff", "status_period_ticks:=20", probe=probe)
     echo = procs.python(
         ECHO,
         "left:7,right:7",
         "--gravity-scenario",
-        "dual_arm_box",
+        "dual_arm_box_stiff",
         "--stop-after",
         "300",
         "--pause-for",
@@ -330,7 +331,7 @@ def test_each_kind_of_bad_command_is_rejected_with_its_cause_and_the_node_keeps_
 def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
     procs: Processes, tmp_path: Path, edit: object, message: str
 ) -> None:
-    data = yaml.safe_load((REPO / "config/scenarios/paper_1dof.yaml").read_text())
+    data = read_yaml((REPO / "config/scenarios/paper_1dof.yaml").read_text())
     edit(data)  # type: ignore[operator]
     bad = tmp_path / "bad.yaml"
     bad.write_text(yaml.safe_dump(data))
@@ -345,7 +346,7 @@ def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
 def test_an_unknown_scenario_name_is_refused(procs: Processes) -> None:
     sim = start_sim(procs, "no_such_scenario")
     assert sim.wait(timeout=30) == 2
-    assert "unknown scenario 'no_such_scenario' (known: dual_arm_box, paper_1dof" in sim.stderr()
+    assert "unknown scenario 'no_such_scenario' (known: dual_arm_box, dual_arm_box_stiff, paper_1dof" in sim.stderr()
 
 
 def test_sim_node_stops_cleanly_on_sigint(procs: Processes, probe: TopicProbe) -> None:

@@ -1,6 +1,7 @@
 # Two 7-DOF KUKA iiwa face each other and carry a box, held at two opposite faces through
-# compliant 6-DOF spring-dampers (the wrist / RCC / force-sensor flexibility), sideways into a
-# wall, then hold the contact. initial_q puts each end-effector exactly on its grasp
+# compliant, lightly damped 6-DOF spring-dampers (the wrist / RCC / force-sensor flexibility),
+# sideways into a wall, then hold the contact. The paper's prediction for a lightly damped
+# flexible object: MIC stays stable, OIC does not (dual_arm_box_stiff: both stable). initial_q puts each end-effector exactly on its grasp
 # (checked by the simulator at start).
 name: dual_arm_box
 description: "Two iiwa carry a 2 kg box through compliant grasps into a wall"
@@ -44,13 +45,13 @@ grasps:                        # link 7's z axis points into the box at each fac
   - arm: left
     position: [-0.15, 0.0, 0.0]
     rpy: [0.0, 1.5707963267948966, 0.0]
-    stiffness: [2.0e4, 2.0e4, 2.0e4, 500.0, 500.0, 500.0]   # [N/m], [N m/rad]
-    damping: [100.0, 100.0, 100.0, 2.0, 2.0, 2.0]           # [N s/m], [N m s/rad]
+    stiffness: [5000.0, 5000.0, 5000.0, 250.0, 250.0, 250.0]  # [N/m], [N m/rad]
+    damping: [10.0, 10.0, 10.0, 0.4, 0.4, 0.4]                # [N s/m], [N m s/rad]: light
   - arm: right
     position: [0.15, 0.0, 0.0]
     rpy: [0.0, 1.5707963267948966, 3.141592653589793]
-    stiffness: [2.0e4, 2.0e4, 2.0e4, 500.0, 500.0, 500.0]
-    damping: [100.0, 100.0, 100.0, 2.0, 2.0, 2.0]
+    stiffness: [5000.0, 5000.0, 5000.0, 250.0, 250.0, 250.0]
+    damping: [10.0, 10.0, 10.0, 0.4, 0.4, 0.4]
 
 obstacle:
   type: wall
@@ -58,7 +59,7 @@ obstacle:
   normal: [0.0, -1.0, 0.0]     # facing the box
   size: [0.05, 1.0, 1.0]
   model: penalty               # on the box's corners; stiffness is per face (4 corners)
-  stiffness: 2.0e4             # [N/m]
+  stiffness: 20000.0             # [N/m]
   damping: 200.0               # [N s/m]
 
 sensors:

@@ -16,7 +16,7 @@ plant:                         # the sim's truth; the controller's model is the 
   type: chain_1dof
   manipulator_mass: 100.0      # m1 [kg]
   end_effector_mass: 20.0      # m2 [kg]
-  stiffness: 2.6e5             # k1 [N/m]: 20 Hz, logarithmic decrement 0.2 with b1
+  stiffness: 260000.0             # k1 [N/m]: 20 Hz, logarithmic decrement 0.2 with b1
   damping: 325.0               # b1 [kg/s]
   rest_length: 0.1             # x2 - x1 with k1 free of tension [m]
 
@@ -39,7 +39,7 @@ object:
 grasps:
   - arm: arm
     position: [-0.11, 0.0, 0.0]        # the end-effector sits 0.11 m behind the object's COM
-    stiffness: [2.0e4, 2.0e4, 2.0e4, 100.0, 100.0, 100.0]   # k2 [N/m] along x (the rest is constrained)
+    stiffness: [20000.0, 20000.0, 20000.0, 100.0, 100.0, 100.0]   # k2 [N/m] along x (the rest is constrained)
     damping: [100.0, 100.0, 100.0, 1.0, 1.0, 1.0]           # b2 [kg/s]
 
 obstacle:
@@ -47,7 +47,7 @@ obstacle:
   position: [0.7, 0.0, 0.0]    # x_w [m]: the wall's surface; contact when x3 > x_w (Eq. 23)
   normal: [-1.0, 0.0, 0.0]
   model: penalty
-  stiffness: 1.0e5             # k_w [N/m]
+  stiffness: 100000.0             # k_w [N/m]
   damping: 0.0
 
 actuator:

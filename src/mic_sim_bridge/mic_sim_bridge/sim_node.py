@@ -168,6 +168,8 @@ class SimNode(Node):
         self.create_subscription(EffortCommand, topics.EFFORT_COMMAND, self._on_effort_command, QOS)
 
         self._last_error_wall: dict[str, float] = {}
+        self._sensor_tick = -1
+        self._sensor_messages: list[tuple[Any, Any]] = []
         self._stamped_seen = False
         self._published_wall = 0.0
         self._periods: list[float] = []
@@ -224,18 +226,28 @@ class SimNode(Node):
         return self.tick * self.period_ns
 
     def publish_sensors(self) -> None:
+        """Publish this tick's sensors. A re-publication of the same tick (lockstep, before the
+        first command) sends the very same messages: the noise is drawn once per tick."""
+        if self._sensor_tick != self.tick:
+            self._sensor_messages = self._sensor_messages_for_tick()
+            self._sensor_tick = self.tick
+        for publisher, message in self._sensor_messages:
+            publisher.publish(message)
+        self._published_wall = time.monotonic()
+
+    def _sensor_messages_for_tick(self) -> list[tuple[Any, Any]]:
         stamp = _stamp(self.now_ns())
         m: Measurement = self.noise.apply(self.plant.measure())
-        self.pub_clock.publish(Clock(clock=stamp))
+        out: list[tuple[Any, Any]] = [(self.pub_clock, Clock(clock=stamp))]
         js = JointState()
         js.header.stamp = stamp
         js.name = self.joint_names
         js.position = np.concatenate([a.q for a in m.arms]).tolist()
         js.velocity = np.concatenate([a.qdot for a in m.arms]).tolist()
         js.effort = np.concatenate([a.effort for a in m.arms]).tolist()
-        self.pub_joints.publish(js)
+        out.append((self.pub_joints, js))
         for pub, arm in zip(self.pub_wrench, m.arms, strict=True):
-            pub.publish(_wrench(stamp, arm.wrench_on_object))
+            out.append((pub, _wrench(stamp, arm.wrench_on_object)))
         odom = Odometry()
         odom.header.stamp = stamp
         odom.header.frame_id = topics.WORLD_FRAME
@@ -243,20 +255,15 @@ class SimNode(Node):
         pose = odom.pose.pose
         pose.position.x, pose.position.y, pose.position.z = (float(v) for v in m.object_position)
         qx, qy, qz, qw = (float(v) for v in quaternion_from_rotation(m.object_rotation))
-        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = (
-            qx,
-            qy,
-            qz,
-            qw,
-        )
+        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
         body_lin = m.object_rotation.T @ m.object_twist[:3]  # ROS: twist in child_frame_id
         body_ang = m.object_rotation.T @ m.object_twist[3:]
         t = odom.twist.twist
         t.linear.x, t.linear.y, t.linear.z = (float(v) for v in body_lin)
         t.angular.x, t.angular.y, t.angular.z = (float(v) for v in body_ang)
-        self.pub_odom.publish(odom)
-        self.pub_contact.publish(_wrench(stamp, m.contact_wrench))
-        self._published_wall = time.monotonic()
+        out.append((self.pub_odom, odom))
+        out.append((self.pub_contact, _wrench(stamp, m.contact_wrench)))
+        return out
 
     def publish_status(self) -> None:
         msg = SimStatus()

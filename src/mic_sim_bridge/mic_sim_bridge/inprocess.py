@@ -1,0 +1,108 @@
+"""A scenario closed in one process, without ROS: the same plant and the same controller code
+as sim_node + mic_node, stepped in a plain loop.
+
+It is the floor the closed-loop benchmarks compare the three-process DDS loop with, and a
+quick way to try a scenario variant:
+
+    python -m mic_sim_bridge.inprocess dual_arm_box --law oic --duration 6
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mic_controller import factory
+from mic_controller.core.laws import ArmState, ControllerInput, ObjectState
+from mic_controller.scenario import Scenario, load_scenario
+from mic_sim_bridge.plants import make_plant
+
+
+@dataclass
+class InProcessRun:
+    """Per tick: time [s], object position [m], contact wrench [N, N m], efforts, the object error."""
+
+    t: list[float] = field(default_factory=list)
+    object_position: list[np.ndarray] = field(default_factory=list)
+    contact: list[np.ndarray] = field(default_factory=list)
+    object_error: list[np.ndarray] = field(default_factory=list)
+    ee_error: list[np.ndarray] = field(default_factory=list)
+    wall_s: float = 0.0
+    controller_s: float = 0.0
+    plant_s: float = 0.0
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        return {
+            k: np.asarray(getattr(self, k))
+            for k in ("t", "object_position", "contact", "object_error", "ee_error")
+        }
+
+
+def run(
+    scenario: Scenario,
+    law: str | None = None,
+    duration: float | None = None,
+    estimator: str | None = None,
+) -> InProcessRun:
+    """Close the loop for ``duration`` [s] of sim time (default: the scenario's)."""
+    plant = make_plant(scenario)
+    controller = factory.controller(scenario, law, estimator)
+    trajectory = factory.trajectory(scenario.trajectory)
+    dt = scenario.physics.control_period_s
+    ticks = round((duration or scenario.duration_s) / dt)
+    out = InProcessRun()
+    start = time.perf_counter()
+    for k in range(ticks):
+        t = k * dt
+        m = plant.measure()
+        c0 = time.perf_counter()
+        inp = ControllerInput(
+            t,
+            ObjectState(m.object_position, m.object_rotation, m.object_twist),
+            [ArmState(a.q, a.qdot, a.wrench_on_object) for a in m.arms],
+            trajectory.sample(t),
+            m.contact_wrench,
+        )
+        result = controller.step(inp)
+        c1 = time.perf_counter()
+        plant.step(result.efforts)
+        out.plant_s += time.perf_counter() - c1
+        out.controller_s += c1 - c0
+        out.t.append(t)
+        out.object_position.append(m.object_position)
+        out.contact.append(m.contact_wrench)
+        out.object_error.append(result.diagnostics.object_error)
+        out.ee_error.append(result.diagnostics.ee_error)
+    out.wall_s = time.perf_counter() - start
+    plant.close()
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="inprocess", description=__doc__.split("\n\n")[0])
+    parser.add_argument("scenario")
+    parser.add_argument("--law", default=None)
+    parser.add_argument("--estimator", default=None)
+    parser.add_argument("--duration", type=float, default=None)
+    args = parser.parse_args(argv)
+    scenario = load_scenario(args.scenario)
+    result = run(scenario, args.law, args.duration, args.estimator)
+    a = result.arrays()
+    sim_s = len(a["t"]) * scenario.physics.control_period_s
+    force = np.linalg.norm(a["contact"][:, :3], axis=1)
+    tail = a["t"] > 0.7 * a["t"][-1]
+    print(
+        f"{scenario.name} {args.law or scenario.controller.law}: {sim_s:g} s sim in {result.wall_s:.2f} s "
+        f"({sim_s / result.wall_s:.2f}x real time; controller {result.controller_s:.2f} s, plant {result.plant_s:.2f} s)\n"
+        f"  final object error {np.linalg.norm(a['object_error'][-1][:3]):.4f} m, contact |f| final {force[-1]:.2f} N, "
+        f"peak-to-peak in the last 30 % {np.ptp(force[tail]):.2f} N"
+    )
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""The whole stack as a user runs it: mic_run starts sim_node, mic_node and mic_record as
+processes, the recording is analysed by mic_analyze, and the figures are judged."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from harness import Processes, executable_path
+
+pytestmark = [pytest.mark.ros, pytest.mark.slow]
+MIC_RUN = executable_path("mic_sim_bridge", "mic_run")
+
+
+def mic_run(procs: Processes, out: Path, scenario: str, law: str, *extra: str) -> dict[str, Any]:
+    proc = procs.start(
+        [MIC_RUN, "--scenario", scenario, "--law", law, "--out", out, *extra], name=f"mic_run_{law}"
+    )
+    code = proc.wait(timeout=600)
+    assert code == 0, proc.output()[-4000:]
+    metrics = json.loads((out / f"{scenario}_{law}" / "metrics.json").read_text())
+    assert metrics["complete"], metrics
+    return metrics
+
+
+def case_study(law: str) -> dict[str, Any]:
+    result = subprocess.run(
+        [sys.executable, "-m", "mic_controller.case_study", "--law", law, "--json"],
+        capture_output=True,
+        text=True,
+        check=True,
+        timeout=300,
+    )
+    return json.loads(result.stdout)
+
+
+@pytest.fixture(scope="module")
+def paper_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("paper_runs")
+    procs = Processes(out)
+    try:
+        return {law: mic_run(procs, out, "paper_1dof", law) for law in ("mic", "oic")}
+    finally:
+        procs.stop_all()
+
+
+@pytest.mark.parametrize("law", ["mic", "oic"])
+def test_the_paper_case_study_through_the_stack_agrees_with_the_core_case_study(
+    paper_runs: dict[str, dict[str, Any]], law: str
+) -> None:
+    """Tolerances: the bridge integrates the plant in PyBullet (semi-implicit Euler at 50 us),
+    the case study exactly (matrix exponential per 1 ms step); both run the same controller
+    code at 1 kHz. Measured differences are ~1 ms in timing and well under 1 % in forces;
+    the tolerances allow 5 ms, 3 %, 1 mm and 0.1 Hz."""
+    stack, core = paper_runs[law], case_study(law)
+    assert stack["t_contact_s"] == pytest.approx(core["t_contact_s"], abs=5e-3)
+    assert stack["e_final_m"] == pytest.approx(core["e_final_m"], abs=1e-3)
+    assert stack["fc_min_n"] == pytest.approx(core["fc_min_n"], rel=0.03)
+    assert stack["f_applied_max_n"] == pytest.approx(core["f_applied_max_n"], rel=0.03)
+    if law == "mic":
+        assert core["fc_pp_n"] < 2.0
+        assert stack["fc_pp_n"] < 2.0
+        assert stack["osc_freq_hz"] is None
+    else:
+        assert stack["fc_pp_n"] == pytest.approx(core["fc_pp_n"], rel=0.15)
+        assert stack["osc_freq_hz"] == pytest.approx(core["osc_freq_hz"], abs=0.1)
+
+
+def test_mic_stops_smoothly_at_the_wall_while_oic_keeps_a_limit_cycle(
+    paper_runs: dict[str, dict[str, Any]],
+) -> None:
+    mic, oic = paper_runs["mic"], paper_runs["oic"]
+    assert mic["fc_pp_n"] < 2.0  # steady contact force: k_p e = 100 N/m * 0.3 m
+    assert mic["e_final_m"] == pytest.approx(0.3, abs=0.005)
+    assert oic["fc_pp_n"] > 30.0  # persistent impacts in the 7-10 s window
+    assert oic["osc_freq_hz"] == pytest.approx(2.1, abs=0.2)
+
+
+@pytest.fixture(scope="module")
+def dual_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
+    out = tmp_path_factory.mktemp("dual_runs")
+    procs = Processes(out)
+    try:
+        return {law: mic_run(procs, out, "dual_arm_box", law) for law in ("mic", "oic")}
+    finally:
+        procs.stop_all()
+
+
+def test_dual_arm_mic_carries_the_box_into_the_wall_and_holds_a_steady_contact(
+    dual_runs: dict[str, dict[str, Any]],
+) -> None:
+    run = dual_runs["mic"]
+    contact, tracking = run["contact"], run["tracking"]
+    # The box's face (0.1 m from its centre) meets the wall at y = 0.25 m when the centre passes
+    # 0.15 m: about 2.2 s into the 0.5 s + 3 s minimum-jerk move.
+    assert 1.8 < contact["t_contact_s"] < 2.6
+    # Steady: the impedance balances the contact, k_p e = 300 N/m * ~0.1 m.
+    assert contact["fc_steady_n"] == pytest.approx(
+        300.0 * tracking["object_position_error_final_m"], rel=0.05
+    )
+    assert contact["fc_pp_n"] < 1.0
+    assert tracking["object_orientation_error_final_rad"] < 0.01
+    # The squeeze setpoint (10 N between the grasps) is what the internal wrench holds.
+    assert run["internal_force"]["rms_n"] == pytest.approx(10.0, rel=1e-3)
+    assert run["saturation"]["ticks_saturated"] == 0
+    assert run["timing"]["missed_ticks"] == 0
+
+
+def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
+    dual_runs: dict[str, dict[str, Any]],
+) -> None:
+    """The paper (Sec. IV): for an object with light damping OIC can become unstable while MIC
+    stays stable. dual_arm_box's grasps are 5 kN/m springs with 10 N s/m of damping: OIC, with
+    no end-effector feedback, shakes the box off its steady contact; MIC holds it."""
+    mic, oic = dual_runs["mic"], dual_runs["oic"]
+    assert mic["contact"]["fc_pp_n"] < 1.0
+    assert oic["contact"]["fc_pp_n"] > 100.0
+    assert (
+        oic["tracking"]["object_position_error_final_m"]
+        > 2 * mic["tracking"]["object_position_error_final_m"]
+    )

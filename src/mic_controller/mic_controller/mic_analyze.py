@@ -1,14 +1,112 @@
-"""mic_analyze: offline analysis of recorded MCAP runs (not yet available)."""
+"""mic_analyze: offline analysis of recorded MCAP runs (no ROS needs to run).
+
+    mic_analyze RUN.mcap [RUN.mcap ...] [--json] [--markdown FILE] [--plot DIR]
+                [--window A B] [--scenario NAME] [--contact-threshold N]
+
+Prints a Markdown table with the runs side by side (or, with ``--json``, one JSON object
+for one run and a list for several: for 1-DOF runs the keys of the case study's
+``--json``), writes PNGs with ``--plot``. A truncated run (killed recorder) is analysed
+with a warning saying how much was recovered. A file that is not MCAP, or is corrupt
+before its first message, gets a one-line error; the exit status is then 2.
+"""
 
 from __future__ import annotations
 
+import argparse
+import math
+import os
 import sys
+from collections.abc import Sequence
+from pathlib import Path
 
-from mic_controller.cli import not_yet_available
+from mic_controller.analysis.mcap_reader import McapError
+from mic_controller.analysis.plots import write_plots
+from mic_controller.analysis.report import markdown_table, to_json
+from mic_controller.analysis.run import AnalysisOptions, analyze_run
 
 
-def main() -> int:
-    return not_yet_available("mic_analyze", "see the 'mic_record and mic_analyze' issue")
+def _number(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number: {text!r}") from None
+    if not math.isfinite(value) or value < 0.0:
+        raise argparse.ArgumentTypeError(f"must be finite and >= 0, got {text!r}")
+    return value
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line of ``mic_analyze``."""
+    p = argparse.ArgumentParser(
+        prog="mic_analyze",
+        description="Analyse recorded MIC runs (MCAP): tracking, contact, internal force, "
+        "estimator error, saturation, loop timing; Markdown, JSON, PNG.",
+    )
+    p.add_argument("runs", nargs="+", type=Path, metavar="RUN.mcap", help="recorded runs")
+    p.add_argument("--json", action="store_true", help="print JSON instead of the Markdown table")
+    p.add_argument("--markdown", type=Path, metavar="FILE", help="also write the table to FILE")
+    p.add_argument("--plot", type=Path, metavar="DIR", help="write PNG plots into DIR")
+    p.add_argument(
+        "--window",
+        type=_number,
+        nargs=2,
+        metavar=("A", "B"),
+        help="oscillation window [s] of sim time (default 7 10, or the last 30%% of a shorter run)",
+    )
+    p.add_argument("--scenario", default=None, help="treat every run as this scenario")
+    p.add_argument(
+        "--contact-threshold",
+        type=_number,
+        default=0.0,
+        metavar="N",
+        help="contact when |f_c| > N [N] (default 0)",
+    )
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Analyse the runs; 0 when every one could be read, 2 otherwise."""
+    args = parser().parse_args(argv)
+    if args.window is not None and not args.window[0] < args.window[1]:
+        parser().error(f"argument --window: need A < B, got {args.window[0]:g} {args.window[1]:g}")
+    options = AnalysisOptions(
+        window=None if args.window is None else (args.window[0], args.window[1]),
+        contact_threshold_n=args.contact_threshold,
+        scenario=args.scenario,
+    )
+    results = []
+    status = 0
+    for path in args.runs:
+        try:
+            result = analyze_run(path, options)
+        except McapError as exc:
+            print(f"mic_analyze: error: {exc}", file=sys.stderr)
+            status = 2
+            continue
+        except Exception as exc:  # a damaged file must not end in a traceback
+            if os.environ.get("MIC_ANALYZE_DEBUG"):
+                raise
+            print(
+                f"mic_analyze: error: {path}: cannot analyse ({type(exc).__name__}: {exc})",
+                file=sys.stderr,
+            )
+            status = 2
+            continue
+        if not result.report["complete"]:
+            print(f"mic_analyze: warning: {result.report['recovered']['note']}", file=sys.stderr)
+        results.append(result)
+    if not results:
+        return 2
+    reports = [r.report for r in results]
+    table = markdown_table(reports)
+    if args.markdown is not None:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
+        args.markdown.write_text(table)
+    print(to_json(reports) if args.json else table, end="\n" if args.json else "")
+    if args.plot is not None:
+        for written in write_plots(results, args.plot):
+            print(f"mic_analyze: wrote {written}", file=sys.stderr)
+    return status
 
 
 if __name__ == "__main__":

@@ -1,14 +1,106 @@
-"""mic_record: rosbag2-compatible MCAP recorder (not yet available)."""
+"""mic_record: record topics into a rosbag2-compatible MCAP file (like ``ros2 bag record -s mcap``).
+
+    mic_record [-o RUN.mcap] [TOPIC ...] [--scenario NAME] [--compression {none,zstd,lz4}]
+               [--chunk-size BYTES] [--max-chunk-age S] [--exclude REGEX] [--include-hidden]
+               [--ros-args -p scenario:=NAME ...]
+
+Without topics it records every topic, including those that appear later. SIGINT or
+SIGTERM closes the file with its summary and index and exits 0; a SIGKILL leaves every
+chunk written before it readable (chunks are small and written as soon as they are full or
+``--max-chunk-age`` old). Spins rclpy's EventsExecutor with a finite timeout (its
+``spin()`` ignores signals in this rclpy) and checks the stop flag between spins.
+"""
 
 from __future__ import annotations
 
+import argparse
 import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
 
-from mic_controller.cli import not_yet_available
+import rclpy.utilities
+from rclpy.executors import ExternalShutdownException
+from rclpy.task import Future
+
+from mic_controller.recording.mcap_writer import DEFAULT_CHUNK_SIZE
+from mic_controller.recording.recorder import Recorder, RecorderOptions
+from mic_controller.ros_runtime import StartupError, init_ros, make_executor, shutdown
 
 
-def main() -> int:
-    return not_yet_available("mic_record", "see the 'mic_record and mic_analyze' issue")
+def default_output() -> Path:
+    """``mic_run_<local date>-<time>.mcap`` in the working directory."""
+    return Path(time.strftime("mic_run_%Y_%m_%d-%H_%M_%S.mcap"))
+
+
+def parser() -> argparse.ArgumentParser:
+    """The command line of ``mic_record`` (ROS arguments are removed before parsing)."""
+    p = argparse.ArgumentParser(
+        prog="mic_record",
+        description="Record topics to a rosbag2-compatible MCAP file (profile ros2, cdr).",
+    )
+    p.add_argument("topics", nargs="*", help="topics to record (default: all, as they appear)")
+    p.add_argument("-o", "--output", type=Path, default=None, help="MCAP file to write")
+    p.add_argument("--scenario", default="", help="scenario name, stored in the mic_run metadata")
+    p.add_argument(
+        "--compression", choices=["none", "zstd", "lz4"], default="none", help="chunk compression"
+    )
+    p.add_argument(
+        "--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="chunk size [bytes] (16384)"
+    )
+    p.add_argument(
+        "--max-chunk-age", type=float, default=0.1, help="write a chunk out at the latest after [s]"
+    )
+    p.add_argument("--qos-depth", type=int, default=1000, help="subscription queue depth")
+    p.add_argument("--exclude", default="", help="regular expression of topics not to record")
+    p.add_argument("--include-hidden", action="store_true", help="also record hidden topics")
+    return p
+
+
+def options_from(args: argparse.Namespace) -> RecorderOptions:
+    """The recorder's defaults from the parsed command line (ROS parameters override them)."""
+    return RecorderOptions(
+        output=args.output if args.output is not None else default_output(),
+        topics=tuple(args.topics),
+        exclude=args.exclude,
+        include_hidden=args.include_hidden,
+        scenario=args.scenario,
+        chunk_size=args.chunk_size,
+        max_chunk_age_s=args.max_chunk_age,
+        compression="" if args.compression == "none" else args.compression,
+        qos_depth=args.qos_depth,
+    )
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Record until SIGINT/SIGTERM; the exit status (0 after a signal, 2 on bad arguments)."""
+    full_argv = list(sys.argv if argv is None else argv)
+    args = parser().parse_args(rclpy.utilities.remove_ros_args(full_argv)[1:])
+    stop = init_ros(full_argv)
+    executor = make_executor("events")
+    node: Recorder | None = None
+    status = 0
+    never: Future = Future()  # spin_until_future_complete with a timeout: many events per call
+    try:
+        node = Recorder(options_from(args))
+        executor.add_node(node)
+        while not stop.requested and rclpy.utilities.ok():
+            executor.spin_until_future_complete(never, timeout_sec=0.02)
+            node.poll()
+    except StartupError as exc:
+        print(f"mic_record: {exc}", file=sys.stderr)
+        status = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            summary = node.close()
+            node.get_logger().info(
+                f"closed {summary.path}: {summary.messages} messages on {summary.topics} topics "
+                f"over {summary.duration_s:.1f} s ({summary.errors} errors)"
+            )
+        shutdown(executor, node)
+    return status
 
 
 if __name__ == "__main__":

@@ -1,0 +1,303 @@
+"""The report of one analysed run: the accumulators of :class:`.run.RunAnalyzer` -> metrics.
+
+Keys (all times [s], forces [N], errors [m] / [rad]; ``None`` where the run has no data):
+
+- ``file``, ``scenario``, ``one_dof``, ``law``, ``estimator``, ``complete``, ``recovered``
+  (truncated files), ``duration_s`` (sim time covered), ``window_s``;
+- 1-DOF runs, as the case study's ``--json``: ``t_contact_s``, ``e_final_m``, ``fc_min_n``,
+  ``fc_pp_n``, ``osc_freq_hz``, ``f_applied_max_n`` (+ ``e_pp_m``, ``fc_final_n``);
+- ``tracking``: object position/orientation error RMS, final, max; ``end_effectors``: per arm;
+- ``contact``: first contact, peak |f_c|, steady |mean f_c| in the window, peak-to-peak and
+  dominant frequency of the contact force in the window (f_x for 1-DOF runs, |f_c| else);
+- ``internal_force``: |f_int| RMS and max, overall and per arm;
+- ``estimator_error``: |f_c_hat - f_c| against the ground truth at the same stamps;
+- ``saturation``: ticks with a clipped effort, per joint, the bridge's clipped/rejected counts;
+- ``timing``: sensor-to-command latency (reception of the command minus reception of the
+  /joint_states with the same stamp), compute time, nominal period, missed ticks, wall-clock
+  jitter of /joint_states, the bridge's real-time jitter;
+- ``messages``: per topic; ``problems``: what could not be analysed, and why.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from mic_controller import topics
+from mic_controller.analysis import metrics as m
+from mic_controller.analysis.mcap_reader import McapRun
+from mic_controller.analysis.streaming import Signal
+
+if TYPE_CHECKING:
+    from mic_controller.analysis.run import RunAnalyzer
+
+ONE_DOF_SCENARIO = "paper_1dof"
+KEY_TOPICS = (topics.JOINT_STATES, topics.MIC_STATE, topics.CONTACT_WRENCH)
+
+
+@dataclass
+class RunResult:
+    """The report (JSON-ready dict) and the accumulated signals (for the plots)."""
+
+    path: Path
+    report: dict[str, Any]
+    signals: dict[str, Signal]
+    one_dof: bool
+    arm_names: list[str] = field(default_factory=list)
+    joint_names: list[str] = field(default_factory=list)
+    actuated_column: int = 0
+
+
+def _num(x: Any) -> float | None:
+    """A JSON-ready float (None for NaN/Inf/None)."""
+    if x is None:
+        return None
+    value = float(x)
+    return value if math.isfinite(value) else None
+
+
+def _dist(x: NDArray[np.float64]) -> dict[str, float | int | None]:
+    """count (int), mean, median, p99, max (None when there is no sample)."""
+    return {k: (int(v) if k == "count" else _num(v)) for k, v in m.distribution(x).items()}
+
+
+def _norm_rms(sig: Signal | None) -> float | None:
+    """RMS of the Euclidean norm of a vector signal."""
+    if sig is None or sig.empty:
+        return None
+    return _num(math.sqrt(float(np.sum(sig.sumsq)) / sig.count))
+
+
+def _norm_last(sig: Signal | None) -> float | None:
+    if sig is None or sig.empty:
+        return None
+    return _num(np.linalg.norm(np.nan_to_num(sig.last)))
+
+
+def _scenario(a: RunAnalyzer, run: McapRun) -> str:
+    if a.options.scenario:
+        return a.options.scenario
+    recorded = run.metadata.get("mic_run", {}).get("scenario", "")
+    return recorded or a.status_scenario
+
+
+def _time_span(a: RunAnalyzer) -> tuple[float, float]:
+    """(end of the run [s] of sim time, nominal period [s])."""
+    lasts = [s.last_t for s in a.signals.values() if s.last_t is not None]
+    stamps = a.js_stamp.values
+    period = m.sample_period(stamps * 1e-9) if len(stamps) > 1 else math.nan
+    if not math.isfinite(period) and "contact" in a.signals:
+        period = m.sample_period(a.signals["contact"].full()[0])
+    end = max(lasts) if lasts else 0.0
+    return round(end + (period if math.isfinite(period) else 0.0), 9), period
+
+
+def _contact(a: RunAnalyzer, one_dof: bool, window: tuple[float, float]) -> dict[str, Any]:
+    sig = a.signals.get("contact")
+    if sig is None or sig.empty:
+        return {}
+    t, f = sig.full()
+    x = f[:, 0] if one_dof else np.linalg.norm(f, axis=1)
+    thr = a.options.contact_threshold_n
+    w = m.window_mask(t, window)
+    onsets = m.contact_onsets(t, x, thr)
+    return {
+        "t_contact_s": m.first_time_above(t, x, thr),
+        "fc_min_n": _num(np.min(f[:, 0])) if one_dof else None,
+        "fc_peak_n": _num(np.max(np.linalg.norm(f, axis=1))),
+        "fc_steady_n": _num(np.linalg.norm(np.mean(f[w], axis=0))) if w.any() else None,
+        "fc_pp_n": _num(m.peak_to_peak(x[w])),
+        "osc_freq_hz": m.oscillation_frequency(t[w], x[w]),
+        "fc_final_n": _num(x[-1]),
+        "contacts_in_window": int(np.count_nonzero(m.window_mask(onsets, window))),
+        "signal": "f_x" if one_dof else "|f_c|",
+    }
+
+
+def _tracking(a: RunAnalyzer) -> dict[str, Any]:
+    pos = a.signals.get("obj_pos_err")
+    ori = a.signals.get("obj_ori_err")
+    out: dict[str, Any] = {
+        "object_position_error_rms_m": _norm_rms(pos),
+        "object_position_error_final_m": _norm_last(pos),
+        "object_position_error_max_m": None,
+        "object_orientation_error_rms_rad": _norm_rms(ori),
+        "object_orientation_error_final_rad": _norm_last(ori),
+    }
+    if pos is not None and not pos.empty:
+        out["object_position_error_max_m"] = _num(np.nanmax(np.linalg.norm(pos.full()[1], axis=1)))
+    out["end_effectors"] = {
+        arm: {
+            "position_error_rms_m": _norm_rms(a.signals.get(f"ee_pos_err/{arm}")),
+            "position_error_final_m": _norm_last(a.signals.get(f"ee_pos_err/{arm}")),
+            "orientation_error_rms_rad": _norm_rms(a.signals.get(f"ee_ori_err/{arm}")),
+            "orientation_error_final_rad": _norm_last(a.signals.get(f"ee_ori_err/{arm}")),
+        }
+        for arm in a.arm_names
+        if f"ee_pos_err/{arm}" in a.signals
+    }
+    return out
+
+
+def _internal(a: RunAnalyzer) -> dict[str, Any]:
+    sig = a.signals.get("internal")
+    if sig is None or sig.empty:
+        return {"rms_n": None, "max_n": None, "per_arm": {}}
+    rms = sig.rms()
+    return {
+        "rms_n": _num(math.sqrt(float(np.sum(sig.sumsq)) / (sig.count * len(sig.labels)))),
+        "max_n": _num(np.max(sig.max)),
+        "per_arm": {
+            arm: {"rms_n": _num(rms[k]), "max_n": _num(sig.max[k])}
+            for k, arm in enumerate(sig.labels)
+        },
+    }
+
+
+def _estimator(a: RunAnalyzer, window: tuple[float, float]) -> dict[str, Any]:
+    est, truth = a.signals.get("estimate"), a.signals.get("contact")
+    out: dict[str, Any] = {
+        "samples": 0,
+        "force_error_rms_n": None,
+        "force_error_max_n": None,
+        "force_error_window_rms_n": None,
+    }
+    if est is None or truth is None or est.empty or truth.empty:
+        return out
+    iq, ir = m.match_stamps(a.contact_stamp.values, a.state_stamp.values)
+    if iq.size == 0:
+        return out
+    t_est, f_est = est.full()
+    err = np.linalg.norm(f_est[iq] - truth.full()[1][ir], axis=1)
+    w = m.window_mask(t_est[iq], window)
+    out.update(
+        samples=int(iq.size),
+        force_error_rms_n=_num(m.rms(err)),
+        force_error_max_n=_num(np.max(err)),
+        force_error_window_rms_n=_num(m.rms(err[w])) if w.any() else None,
+    )
+    return out
+
+
+def _saturation(a: RunAnalyzer) -> dict[str, Any]:
+    names = a.state_joint_names or [f"joint {k}" for k in range(len(a.sat_per_joint))]
+    return {
+        "ticks_saturated": int(a.sat_ticks),
+        "fraction": _num(a.sat_ticks / a.state_ticks) if a.state_ticks else None,
+        "status_bit_ticks": int(a.status_saturated),
+        "per_joint": {n: int(c) for n, c in zip(names, a.sat_per_joint, strict=False) if c},
+        "sim_commands_clipped": _num(a.status_last.get("commands_clipped")),
+        "sim_commands_rejected": _num(a.status_last.get("commands_rejected")),
+    }
+
+
+def _latency(a: RunAnalyzer) -> tuple[NDArray[np.float64], str | None]:
+    js_stamp, js_log = a.js_stamp.values, a.js_log.values
+    if len(a.cmd_stamp) and len(js_stamp):
+        iq, ir = m.match_stamps(js_stamp, a.cmd_stamp.values)
+        return (a.cmd_log.values[iq] - js_log[ir]) * 1e-9, topics.EFFORT_COMMAND
+    if a.arm_cmd_log and len(js_log):
+        ref = np.sort(js_log)
+        parts = []
+        for col in a.arm_cmd_log.values():
+            idx = m.latest_before(ref, col.values)
+            ok = idx >= 0
+            parts.append((col.values[ok] - ref[idx[ok]]) * 1e-9)
+        return np.concatenate(parts), "per-arm commands vs the latest /joint_states"
+    return np.zeros(0), None
+
+
+def _timing(a: RunAnalyzer) -> dict[str, Any]:
+    latency, source = _latency(a)
+    missed, gaps, period_ns = m.missed_ticks(a.js_stamp.values)
+    compute = a.signals.get("compute_time")
+    return {
+        "latency_s": _dist(latency),
+        "latency_source": source,
+        "compute_time_s": _dist(compute.full()[1][:, 0] if compute else np.zeros(0)),
+        "period_s": _num(period_ns * 1e-9) if period_ns else None,
+        "missed_ticks": missed,
+        "gaps": gaps,
+        "wall_interval_s": {k: _num(v) for k, v in m.interval_jitter(a.js_log.values).items()},
+        "sim_tick_jitter_max_s": _num(a.sim_jitter_max),
+        "sim_ticks_late": _num(a.status_last.get("ticks_late")),
+    }
+
+
+def build_report(a: RunAnalyzer, run: McapRun) -> RunResult:
+    """Compute every metric of the run accumulated in ``a`` (read from ``run``)."""
+    scenario = _scenario(a, run)
+    n_joints = len(a.joint_names) or (
+        len(a.signals["applied"].labels) if "applied" in a.signals else 0
+    )
+    one_dof = scenario == ONE_DOF_SCENARIO or n_joints == 1
+    end_s, _period = _time_span(a)
+    window = a.options.window or m.default_window(end_s)
+    contact = _contact(a, one_dof, window)
+    actuated = 0
+    if a.state_joint_names and a.state_joint_names[0] in a.joint_names:
+        actuated = a.joint_names.index(a.state_joint_names[0])
+    rep = run.report
+    report: dict[str, Any] = {
+        "file": str(run.path),
+        "scenario": scenario or None,
+        "one_dof": one_dof,
+        "law": a.law or None,
+        "estimator": a.estimator or None,
+        "complete": rep.complete,
+        "recovered": None
+        if rep.complete
+        else {
+            "messages": rep.messages,
+            "bytes_readable": rep.bytes_readable,
+            "file_size": rep.file_size,
+            "note": rep.describe(),
+        },
+        "duration_s": _num(end_s),
+        "window_s": [float(window[0]), float(window[1])],
+    }
+    if one_dof:
+        err = a.signals.get("obj_pos_err")
+        applied = a.signals.get("applied")
+        e_t, e = (
+            (err.full()[0], err.full()[1][:, 0])
+            if err and not err.empty
+            else (np.zeros(0), np.zeros(0))
+        )
+        report.update(
+            t_contact_s=contact.get("t_contact_s"),
+            e_final_m=_num(e[-1]) if e.size else None,
+            fc_min_n=contact.get("fc_min_n"),
+            fc_pp_n=contact.get("fc_pp_n"),
+            osc_freq_hz=contact.get("osc_freq_hz"),
+            f_applied_max_n=_num(applied.max_abs()[actuated])
+            if applied and not applied.empty
+            else None,
+            e_pp_m=_num(m.peak_to_peak(e[m.window_mask(e_t, window)])) if e.size else None,
+            fc_final_n=contact.get("fc_final_n"),
+        )
+    report["tracking"] = _tracking(a)
+    report["contact"] = {k: v for k, v in contact.items() if k != "fc_final_n"}
+    report["internal_force"] = _internal(a)
+    report["estimator_error"] = _estimator(a, window)
+    report["saturation"] = _saturation(a)
+    report["timing"] = _timing(a)
+    report["messages"] = dict(sorted(a.counts.items()))
+    missing = [t for t in KEY_TOPICS if t not in a.counts]
+    report["problems"] = [f"{t}: not recorded" for t in missing] + [
+        f"{t}: {p}" for t, p in a.problems.items()
+    ]
+    return RunResult(
+        path=run.path,
+        report=report,
+        signals=a.signals,
+        one_dof=one_dof,
+        arm_names=list(a.arm_names),
+        joint_names=list(a.joint_names),
+        actuated_column=actuated,
+    )

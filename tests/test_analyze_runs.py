@@ -1,0 +1,243 @@
+"""mic_analyze on synthetic recorded runs with known answers, and on bad input."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from harness import Processes, executable_path
+from helpers.synthetic_runs import DualArmAnswers, OneDofAnswers, write_dual_arm, write_one_dof
+from mic_controller import mic_analyze
+from mic_controller.analysis.mcap_reader import McapRun
+from mic_controller.analysis.run import AnalysisOptions, analyze_run
+
+CASE_STUDY_KEYS = (
+    "t_contact_s",
+    "e_final_m",
+    "fc_min_n",
+    "fc_pp_n",
+    "osc_freq_hz",
+    "f_applied_max_n",
+)
+
+
+@pytest.fixture(scope="module")
+def one_dof(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, OneDofAnswers]:
+    path = tmp_path_factory.mktemp("runs") / "paper_1dof.mcap"
+    return path, write_one_dof(path)
+
+
+@pytest.fixture(scope="module")
+def dual_arm(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, DualArmAnswers]:
+    path = tmp_path_factory.mktemp("runs") / "dual_arm_box.mcap"
+    return path, write_dual_arm(path)
+
+
+def _flat(tree: object, prefix: str = "") -> dict[str, object]:
+    if isinstance(tree, dict):
+        out: dict[str, object] = {}
+        for key, value in tree.items():
+            out.update(_flat(value, f"{prefix}{key}."))
+        return out
+    return {prefix.rstrip("."): tree}
+
+
+def test_a_1dof_run_gives_the_case_study_keys_with_their_known_values(
+    one_dof: tuple[Path, OneDofAnswers],
+) -> None:
+    path, answers = one_dof
+    report = analyze_run(path).report
+    assert report["one_dof"] and report["scenario"] == "paper_1dof"
+    assert report["window_s"] == [7.0, 10.0]
+    assert report["t_contact_s"] == answers.t_contact_s
+    assert math.isclose(report["e_final_m"], answers.e_final_m, rel_tol=1e-12)
+    assert math.isclose(report["fc_min_n"], answers.fc_min_n, rel_tol=1e-9)
+    assert math.isclose(report["fc_pp_n"], answers.fc_pp_n, rel_tol=1e-9)
+    assert abs(report["osc_freq_hz"] - answers.osc_freq_hz) < 0.02
+    assert math.isclose(report["f_applied_max_n"], answers.f_applied_max_n, rel_tol=1e-12)
+
+
+def test_the_json_of_a_1dof_run_is_one_object_with_the_case_study_keys(
+    one_dof: tuple[Path, OneDofAnswers], capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, answers = one_dof
+    assert mic_analyze.main([str(path), "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert set(CASE_STUDY_KEYS) <= set(report)
+    assert report["fc_min_n"] == answers.fc_min_n and report["t_contact_s"] == answers.t_contact_s
+
+
+def test_a_window_before_the_contact_sees_no_oscillation(
+    one_dof: tuple[Path, OneDofAnswers], capsys: pytest.CaptureFixture[str]
+) -> None:
+    path, _ = one_dof
+    assert mic_analyze.main([str(path), "--json", "--window", "1", "2"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["window_s"] == [1.0, 2.0]
+    assert report["fc_pp_n"] == 0.0 and report["osc_freq_hz"] is None
+
+
+def test_a_run_without_scenario_metadata_is_1dof_by_its_single_joint(tmp_path: Path) -> None:
+    path = tmp_path / "anonymous.mcap"
+    answers = write_one_dof(path, duration_s=4.0, scenario=None)
+    report = analyze_run(path).report
+    assert report["scenario"] is None and report["one_dof"]
+    assert report["window_s"] == pytest.approx([2.8, 4.0])  # the last 30 % of a short run
+    assert report["t_contact_s"] == answers.t_contact_s
+
+
+def test_a_dual_arm_run_gives_its_known_errors_forces_saturation_and_timing(
+    dual_arm: tuple[Path, DualArmAnswers],
+) -> None:
+    path, ans = dual_arm
+    report = analyze_run(path).report
+    assert not report["one_dof"] and "fc_min_n" not in report
+    assert report["law"] == "oic" and report["estimator"] == "fd2"
+    tracking = report["tracking"]
+    assert math.isclose(
+        tracking["object_position_error_rms_m"], ans.object_position_error_rms_m, rel_tol=1e-9
+    )
+    assert math.isclose(
+        tracking["end_effectors"]["right"]["position_error_rms_m"], 2e-3, rel_tol=1e-9
+    )
+    internal = report["internal_force"]["per_arm"]
+    assert {arm: v["rms_n"] for arm, v in internal.items()} == pytest.approx(
+        ans.internal_rms_per_arm_n
+    )
+    assert math.isclose(
+        report["estimator_error"]["force_error_rms_n"], ans.estimator_error_n, rel_tol=1e-9
+    )
+    assert report["estimator_error"]["samples"] == ans.ticks
+    sat = report["saturation"]
+    assert sat["ticks_saturated"] == ans.saturated_ticks and sat["per_joint"] == {
+        "left_joint_4": ans.saturated_ticks
+    }
+    assert sat["fraction"] == pytest.approx(ans.saturated_ticks / ans.ticks)
+    timing = report["timing"]
+    assert timing["latency_s"]["median"] == pytest.approx(ans.latency_median_s)
+    assert timing["latency_s"]["max"] == pytest.approx(ans.latency_max_s)
+    assert timing["latency_s"]["count"] == ans.ticks - len(ans.dropped)
+    assert (timing["missed_ticks"], timing["gaps"]) == (ans.missed_ticks, ans.gaps)
+    assert timing["period_s"] == pytest.approx(1e-3)
+    contact = report["contact"]
+    assert contact["t_contact_s"] == ans.t_contact_s
+    assert contact["fc_pp_n"] == pytest.approx(ans.fc_pp_n)
+    assert contact["osc_freq_hz"] == pytest.approx(ans.osc_freq_hz, abs=0.02)
+    assert report["window_s"] == pytest.approx(list(ans.window_s))
+
+
+def test_small_batches_give_the_same_report_as_one_big_one(
+    dual_arm: tuple[Path, DualArmAnswers],
+) -> None:
+    path, _ = dual_arm
+    with McapRun(path, batch_size=500) as run:
+        sizes = [sum(len(cb.data) for cb in batch.values()) for batch in run.batches()]
+    assert (
+        len(sizes) > 20 and max(sizes) < 500 + 400
+    )  # a batch closes after the chunk that fills it
+    small = _flat(analyze_run(path, AnalysisOptions(batch_size=500)).report)
+    big = _flat(analyze_run(path, AnalysisOptions(batch_size=10**7)).report)
+    assert small.keys() == big.keys()
+    for key, value in big.items():  # equal up to the order of floating-point sums
+        assert small[key] == (
+            pytest.approx(value, rel=1e-12, abs=1e-15) if isinstance(value, float) else value
+        ), key
+
+
+def test_a_markdown_table_puts_the_runs_side_by_side(
+    one_dof: tuple[Path, OneDofAnswers],
+    dual_arm: tuple[Path, DualArmAnswers],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    out = tmp_path / "table.md"
+    assert mic_analyze.main([str(one_dof[0]), str(dual_arm[0]), "--markdown", str(out)]) == 0
+    table = capsys.readouterr().out
+    assert table == out.read_text()
+    lines = table.splitlines()
+    assert lines[0] == "| metric | unit | paper_1dof.mcap | dual_arm_box.mcap |"
+    row = next(line for line in lines if line.startswith("| first contact"))
+    assert row == "| first contact t_contact | s | 2.5 | 1 |"
+    assert all(
+        line.count(" | ") == 3 for line in lines if line.startswith("| ") and "\\|" not in line
+    )
+
+
+def test_plots_are_written_for_both_kinds_of_run(
+    one_dof: tuple[Path, OneDofAnswers], dual_arm: tuple[Path, DualArmAnswers], tmp_path: Path
+) -> None:
+    plots = tmp_path / "plots"
+    assert mic_analyze.main([str(one_dof[0]), str(dual_arm[0]), "--plot", str(plots)]) == 0
+    written = sorted(p.name for p in plots.iterdir())
+    assert written == ["dual_arm_box_overview.png", "paper_1dof_fig4.png"]
+    assert all((plots / name).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n" for name in written)
+    assert all((plots / name).stat().st_size > 20_000 for name in written)
+
+
+def test_a_truncated_run_is_analysed_with_a_warning_saying_how_much_was_recovered(
+    dual_arm: tuple[Path, DualArmAnswers], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    data = dual_arm[0].read_bytes()
+    cut = tmp_path / "killed.mcap"
+    cut.write_bytes(data[: len(data) // 2])
+    assert mic_analyze.main([str(cut), "--json"]) == 0
+    captured = capsys.readouterr()
+    report = json.loads(captured.out)
+    assert not report["complete"]
+    recovered = report["recovered"]["messages"]
+    assert (
+        0
+        < recovered
+        < sum(json.loads(json.dumps(analyze_run(dual_arm[0]).report["messages"])).values())
+    )
+    assert captured.err.startswith("mic_analyze: warning: ")
+    assert f"recovered {recovered} messages" in captured.err
+    assert (
+        report["timing"]["missed_ticks"] >= 0
+        and report["tracking"]["object_position_error_rms_m"] > 0
+    )
+
+
+@pytest.mark.parametrize(
+    ("content", "message"),
+    [
+        (b"", "not an MCAP file"),
+        (b"this is a text file, not a recording\n" * 20, "not an MCAP file"),
+        (None, "corrupt or truncated before its first message"),
+    ],
+)
+def test_bad_input_gets_one_line_and_status_2(
+    procs: Processes,
+    tmp_path: Path,
+    one_dof: tuple[Path, OneDofAnswers],
+    content: bytes | None,
+    message: str,
+) -> None:
+    bad = tmp_path / "bad.mcap"
+    bad.write_bytes(one_dof[0].read_bytes()[:300] if content is None else content)
+    proc = procs.start([executable_path("mic_controller", "mic_analyze"), str(bad)])
+    assert proc.wait(timeout=60) == 2
+    err = proc.stderr().strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mic_analyze: error: ") and message in err[0], (
+        proc.output()
+    )
+    assert "Traceback" not in proc.output()
+
+
+def test_one_bad_file_among_good_ones_still_reports_the_good_ones(
+    one_dof: tuple[Path, OneDofAnswers], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    missing = tmp_path / "missing.mcap"
+    assert mic_analyze.main([str(one_dof[0]), str(missing), "--json"]) == 2
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["one_dof"] is True
+    assert "missing.mcap" in captured.err and "cannot open" in captured.err
+
+
+def test_mic_analyze_help_exits_0(procs: Processes) -> None:
+    proc = procs.start([executable_path("mic_controller", "mic_analyze"), "--help"])
+    assert proc.wait(timeout=60) == 0
+    assert "usage: mic_analyze" in proc.stdout()

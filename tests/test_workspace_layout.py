@@ -18,9 +18,6 @@ EXECUTABLES = [
     ("mic_sim_bridge", "mic_run"),
 ]
 
-# Registered, but their job belongs to a later piece of work: they say so and exit 2.
-NOT_YET = {"mic_run"}
-
 
 @pytest.mark.parametrize(("package", "executable"), EXECUTABLES)
 def test_ros2_run_finds_the_executable_through_the_ament_index(
@@ -33,13 +30,20 @@ def test_ros2_run_finds_the_executable_through_the_ament_index(
     assert os.path.isfile(os.path.join(share, "package.xml"))
 
 
-@pytest.mark.parametrize(("package", "executable"), [pe for pe in EXECUTABLES if pe[1] in NOT_YET])
-def test_unfinished_executables_say_so_and_fail(
+@pytest.mark.parametrize(
+    ("package", "executable"),
+    [
+        ("mic_controller", "mic_record"),
+        ("mic_controller", "mic_analyze"),
+        ("mic_sim_bridge", "mic_run"),
+    ],
+)
+def test_command_line_tools_start_and_explain_themselves(
     procs: Processes, package: str, executable: str
 ) -> None:
-    proc = procs.start([executable_path(package, executable)])
-    assert proc.wait(timeout=30) == 2
-    assert "not yet available" in proc.stderr()
+    proc = procs.start([executable_path(package, executable), "--help"])
+    assert proc.wait(timeout=60) == 0, proc.output()
+    assert "usage:" in proc.stdout()
     assert "Traceback" not in proc.output()
 
 

@@ -127,7 +127,7 @@ class Run:
         return next((c for c in self.children if not c.alive()), None)
 
     def stop_all(self) -> dict[str, int]:
-        codes = {}
+        codes: dict[str, int] = {}
         # Controller first (no more commands), then the simulator, the recorder last.
         for name in ("mic_node", "sim_node", "mic_record"):
             for child in self.children:

@@ -1,0 +1,267 @@
+"""mic_node as a process, driven over DDS by the test: ticks, bad parameters, stale and bad
+inputs, live gains, the live object reference."""
+
+from __future__ import annotations
+
+import math
+import time
+from typing import Any
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from nav_msgs.msg import Odometry
+from rclpy.parameter import Parameter
+from rclpy.parameter_client import AsyncParameterClient
+from sensor_msgs.msg import JointState
+
+from harness import Proc, Processes, TopicProbe, executable_path
+from mic_controller import topics
+from mic_controller.scenario import load_scenario
+from mic_msgs.msg import EffortCommand, MicState, ObjectReference
+
+pytestmark = pytest.mark.ros
+MIC_NODE = executable_path("mic_controller", "mic_node")
+
+
+def start_mic_node(procs: Processes, *params: str) -> Proc:
+    args: list[Any] = [MIC_NODE, "--ros-args"]
+    for p in params:
+        args += ["-p", p]
+    return procs.start(args, name="mic_node")
+
+
+class FakeSim:
+    """Publishes one consistent sensor sample per call, as sim_node would, from the test."""
+
+    def __init__(self, probe: TopicProbe, scenario: str) -> None:
+        self.scenario = load_scenario(scenario)
+        s = self.scenario
+        self.probe = probe
+        self.joints = probe.publisher(topics.JOINT_STATES, JointState)
+        self.odom = probe.publisher(topics.OBJECT_ODOM, Odometry)
+        self.contact = probe.publisher(topics.CONTACT_WRENCH, WrenchStamped)
+        self.wrench = {
+            a.name: probe.publisher(topics.ft_wrench(a.name), WrenchStamped) for a in s.arms
+        }
+        self.names = [topics.joint_state_name(a.name, j) for a in s.arms for j in a.joints]
+        self.q = np.concatenate([a.initial_q for a in s.arms])
+        self.tick = 0
+
+    def stamp(self, msg: Any, tick: int) -> None:
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(tick * 1_000_000, 1_000_000_000)
+
+    def publish(
+        self, skip: tuple[str, ...] = (), q: np.ndarray | None = None, odom_tick: int | None = None
+    ) -> int:
+        tick = self.tick
+        js = JointState(
+            name=self.names,
+            position=(self.q if q is None else q).tolist(),
+            velocity=[0.0] * len(self.names),
+        )
+        self.stamp(js, tick)
+        if topics.JOINT_STATES not in skip:
+            self.joints.publish(js)
+        for arm, pub in self.wrench.items():
+            w = WrenchStamped()
+            w.header.frame_id = "world"
+            self.stamp(w, tick)
+            if topics.ft_wrench(arm) not in skip:
+                pub.publish(w)
+        o = Odometry()
+        self.stamp(o, tick if odom_tick is None else odom_tick)
+        o.header.frame_id, o.child_frame_id = "world", "object"
+        p = self.scenario.object.initial_position
+        o.pose.pose.position.x, o.pose.pose.position.y, o.pose.pose.position.z = (
+            float(v) for v in p
+        )
+        o.pose.pose.orientation.w = 1.0
+        if topics.OBJECT_ODOM not in skip:
+            self.odom.publish(o)
+        c = WrenchStamped()
+        c.header.frame_id = "world"
+        self.stamp(c, tick)
+        if topics.CONTACT_WRENCH not in skip:
+            self.contact.publish(c)
+        self.tick += 1
+        return tick
+
+
+def stamp_ms(msg: Any) -> int:
+    return round((msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec) / 1e6)
+
+
+def connect(probe: TopicProbe, sim: FakeSim, node: Proc, commands: list[Any]) -> None:
+    """Publish samples until mic_node answers one (discovery), then forget what came so far."""
+    assert probe.spin_until(
+        lambda: (sim.publish(), probe.spin_until(lambda: bool(commands), 0.2))[1], 60.0, [node]
+    ), node.output()
+    commands.clear()
+
+
+@pytest.mark.parametrize(
+    ("param", "message"),
+    [
+        ("law:=pid", "parameter 'law' must be one of mic, oic, impedance, got 'pid'"),
+        ("estimator:=magic", "parameter 'estimator' must be one of exact, fd1"),
+        (
+            "object_k_p:=[1.0,2.0]",
+            "parameter 'object_k_p' must be 6 finite numbers, got [1.0, 2.0]",
+        ),
+        ("ee_m_des:=[-1.0,1.0,1.0,1.0,1.0,1.0]", "m_des must be positive definite"),
+        ("sensor_timeout_s:=-1.0", "parameter 'sensor_timeout_s'"),
+        (
+            "tick_source:=sometimes",
+            "parameter 'tick_source' must be sensors or timer, got 'sometimes'",
+        ),
+        ("scenario:=no_such_world", "parameter 'scenario': unknown scenario 'no_such_world'"),
+        ("law:=7", "parameter 'law'"),
+    ],
+)
+def test_a_bad_parameter_stops_mic_node_with_one_line_naming_it(
+    procs: Processes, param: str, message: str
+) -> None:
+    params = [param] if param.startswith("scenario") else ["scenario:=paper_1dof", param]
+    node = start_mic_node(procs, *params)
+    assert node.wait(timeout=30) == 2, node.output()
+    err = node.stderr().strip()
+    assert message in err, err
+    assert "Traceback" not in node.output()
+    assert len(err.splitlines()) == 1, err
+
+
+def test_mic_node_answers_each_consistent_sample_with_stamped_efforts_and_diagnostics(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    states = probe.subscribe(topics.MIC_STATE, MicState)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    sent = [sim.publish() for _ in range(20)]
+    assert probe.spin_until(lambda: len(commands) >= 20, 20.0, [node])
+    assert [stamp_ms(c) for c in commands[-20:]] == sent
+    assert commands[-1].joint_names == ["arm_joint_1"]
+    state = states[-1]
+    assert state.law == "mic" and state.estimator == "exact"
+    assert state.status & MicState.STATUS_STALE_SENSORS == 0
+    assert state.compute_time_s > 0.0
+    # At rest at x3 = 0.01 m with x3_des(t) = 1 - exp(-t): the error is the trajectory's.
+    t = stamp_ms(state) * 1e-3
+    assert state.object_position_error.x == pytest.approx(1 - math.exp(-t) - 0.01, abs=1e-9)
+
+
+def test_a_stale_sensor_means_gravity_compensation_and_a_warning_naming_the_topic(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    states = probe.subscribe(topics.MIC_STATE, MicState)
+    node = start_mic_node(procs, "scenario:=dual_arm_box", "sensor_timeout_s:=0.02")
+    sim = FakeSim(probe, "dual_arm_box")
+    connect(probe, sim, node, commands)
+    frozen = sim.tick
+    for _ in range(60):  # the odometry stays at one stamp while the rest goes on
+        sim.publish(odom_tick=frozen)
+        probe.spin_until(lambda: False, 0.005)
+    assert probe.spin_until(
+        lambda: any(s.status & MicState.STATUS_STALE_SENSORS for s in states), 20.0, [node]
+    )
+    assert node.wait_for_output("/object/odom: stale or missing", 10.0), node.output()
+    stale = [s for s in states if s.status & MicState.STATUS_STALE_SENSORS][-1]
+    model = load_scenario("dual_arm_box")
+    from mic_controller import factory  # noqa: PLC0415
+
+    gravity = np.concatenate(
+        [
+            factory.arm_model(a, model.physics.gravity).gravity_torque(a.initial_q)
+            for a in model.arms
+        ]
+    )
+    np.testing.assert_allclose(stale.effort_commanded, gravity, atol=1e-9)
+    # Fresh odometry again: the law is back.
+    states.clear()
+    for _ in range(5):
+        sim.publish()
+    assert probe.spin_until(
+        lambda: bool(states) and not states[-1].status & MicState.STATUS_STALE_SENSORS, 20.0, [node]
+    )
+    assert node.wait_for_output("/object/odom: fresh again", 10.0)
+    assert node.returncode is None
+
+
+def test_non_finite_inputs_are_refused_and_no_non_finite_effort_leaves(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    bad_tick = sim.publish(q=np.array([float("nan")]))
+    for _ in range(5):
+        sim.publish()
+    assert probe.spin_until(lambda: len(commands) >= 5, 20.0, [node])
+    assert bad_tick not in [stamp_ms(c) for c in commands]
+    assert all(np.all(np.isfinite(c.effort)) for c in commands)
+    assert node.wait_for_output(
+        "/joint_states: sample refused: non-finite position or velocity", 10.0
+    )
+
+
+def test_gains_change_live_and_a_bad_value_is_refused_with_the_reason(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    assert node.wait_for_output("law mic", 30.0)
+    client = AsyncParameterClient(probe.node, "mic_node")
+    assert client.wait_for_services(timeout_sec=20.0)
+
+    def set_param(value: list[float]) -> Any:
+        future = client.set_parameters(
+            [Parameter("object_k_p", Parameter.Type.DOUBLE_ARRAY, value)]
+        )
+        assert probe.spin_until(future.done, 10.0, [node])
+        return future.result().results[0]
+
+    good = set_param([200.0, 200.0, 200.0, 1.0, 1.0, 1.0])
+    assert good.successful, good.reason
+    bad = set_param([-5.0, 200.0, 200.0, 1.0, 1.0, 1.0])
+    assert not bad.successful
+    assert "k_p must be positive semidefinite" in bad.reason
+    assert node.returncode is None
+
+
+def test_an_object_reference_replaces_the_scenario_trajectory(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    states = probe.subscribe(topics.MIC_STATE, MicState)
+    reference = probe.publisher(topics.OBJECT_REFERENCE, ObjectReference)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    ref = ObjectReference()
+    ref.pose.position.x = 0.42
+    ref.pose.orientation.w = 1.0
+    reference.publish(ref)
+    assert node.wait_for_output("object reference replaced", 20.0)
+    tick = sim.publish()
+    assert probe.spin_until(lambda: any(stamp_ms(s) == tick for s in states), 20.0, [node])
+    answer = next(s for s in states if stamp_ms(s) == tick)
+    assert answer.object_pose_desired.position.x == pytest.approx(0.42)
+    assert answer.object_position_error.x == pytest.approx(0.42 - 0.01)
+
+
+def test_mic_node_stops_commanding_when_joint_states_stop_and_resumes(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof", "sensor_timeout_wall_s:=0.3")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    time.sleep(0.6)
+    assert node.wait_for_output("/joint_states: no sample for", 10.0)
+    for _ in range(3):
+        sim.publish()
+    assert probe.spin_until(lambda: len(commands) >= 3, 20.0, [node])
+    assert node.wait_for_output("/joint_states: samples are back: commanding again", 10.0)

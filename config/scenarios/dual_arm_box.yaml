@@ -9,7 +9,7 @@ duration_s: 6.0
 
 physics:
   control_rate_hz: 1000.0
-  substeps: 4                  # 250 us physics steps
+  substeps: 2                  # 500 us physics steps (4 gives the same MIC result to 1e-3 N)
   gravity: [0.0, 0.0, -9.81]
   solver_iterations: 50
 

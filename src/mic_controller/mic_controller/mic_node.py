@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
-from geometry_msgs.msg import Wrench, WrenchStamped
+from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
     FloatingPointRange,
@@ -91,8 +91,11 @@ def _vector3(v: Any) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=np.float64)
 
 
+_ZERO6 = np.zeros(6)
+
+
 def _set3(target: Any, values: np.ndarray) -> None:
-    target.x, target.y, target.z = (float(v) for v in values)
+    target.x, target.y, target.z = values.tolist()
 
 
 def _set_wrench(target: Wrench, w: np.ndarray) -> None:
@@ -102,10 +105,8 @@ def _set_wrench(target: Wrench, w: np.ndarray) -> None:
 
 def _set_pose(target: Any, position: np.ndarray, rotation: np.ndarray) -> None:
     _set3(target.position, position)
-    q = quaternion_from_rotation(rotation)
-    target.orientation.x, target.orientation.y, target.orientation.z, target.orientation.w = (
-        float(v) for v in q
-    )
+    o = target.orientation
+    o.x, o.y, o.z, o.w = quaternion_from_rotation(rotation).tolist()
 
 
 class ReferenceHold:
@@ -264,6 +265,10 @@ class MicNode(Node):
         ]
         self.pub_cmd = self.create_publisher(EffortCommand, topics.EFFORT_COMMAND, QOS)
         self.pub_state = self.create_publisher(MicState, topics.MIC_STATE, QOS)
+        self._desired: RigidMotion | None = None
+        self._arm_msgs = [Float64MultiArray() for _ in self.arm_names]
+        self._cmd_msg = EffortCommand(joint_names=self.all_joints)
+        self._state_msg = self._make_state_message()
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.tick_source == "timer":
             self.create_timer(1.0 / rate, self._on_timer)
@@ -316,8 +321,9 @@ class MicNode(Node):
         for p in params:
             prefix, _, name = p.name.partition("_")
             if prefix in updates and name in GAIN_NAMES:
-                if (
-                    p.type_ not in (ParameterType.PARAMETER_DOUBLE_ARRAY, Parameter.Type.DOUBLE_ARRAY)
+                if p.type_ not in (
+                    ParameterType.PARAMETER_DOUBLE_ARRAY,
+                    Parameter.Type.DOUBLE_ARRAY,
                 ):
                     return SetParametersResult(
                         successful=False, reason=f"{p.name} must be an array of 6 doubles"
@@ -482,6 +488,7 @@ class MicNode(Node):
         if not self._commanding:
             self._commanding = True
             self.get_logger().info(f"{topics.JOINT_STATES}: samples are back: commanding again")
+        self._desired = self.trajectory.sample(stamp * 1e-9)
         stale = [
             t
             for t, s in self.latest.items()
@@ -551,9 +558,9 @@ class MicNode(Node):
             for name, q, qd in zip(self.arm_names, arms_q, arms_qdot, strict=True)
         ]
         contact = self.latest[topics.CONTACT_WRENCH].value if self.needs_contact else None
-        return ControllerInput(
-            t, self.latest[topics.OBJECT_ODOM].value, arms, self.trajectory.sample(t), contact
-        )
+        desired = self._desired
+        assert desired is not None  # sampled at the start of the tick
+        return ControllerInput(t, self.latest[topics.OBJECT_ODOM].value, arms, desired, contact)
 
     def _publish(
         self,
@@ -563,44 +570,67 @@ class MicNode(Node):
         status: int,
         compute_s: float,
     ) -> None:
+        """Fill the preallocated messages in place and publish them (no per-tick construction:
+        building a MicState from scratch costs ~0.4 ms in Python)."""
         sec, nanosec = divmod(stamp, 1_000_000_000)
         if self.publish_per_arm:
-            for pub, e in zip(self.pub_arm, efforts, strict=True):
-                pub.publish(Float64MultiArray(data=e.tolist()))
-        cmd = EffortCommand()
+            for pub, msg, e in zip(self.pub_arm, self._arm_msgs, efforts, strict=True):
+                msg.data = e.tolist()
+                pub.publish(msg)
+        cmd = self._cmd_msg
         cmd.header.stamp.sec, cmd.header.stamp.nanosec = int(sec), int(nanosec)
-        cmd.joint_names = self.all_joints
         cmd.effort = np.concatenate(efforts).tolist()
         self.pub_cmd.publish(cmd)
-        self.pub_state.publish(self._state_message(cmd, efforts, output, status, compute_s))
+        self._fill_state(cmd, output, status, compute_s)
+        self.pub_state.publish(self._state_msg)
 
-    def _state_message(
-        self,
-        cmd: EffortCommand,
-        efforts: list[np.ndarray],
-        output: ControlOutput | None,
-        status: int,
-        compute_s: float,
-    ) -> MicState:
+    def _make_state_message(self) -> MicState:
         msg = MicState()
-        msg.header.stamp = cmd.header.stamp
         msg.header.frame_id = topics.WORLD_FRAME
-        msg.law, msg.estimator, msg.tick = self.law, self.estimator, self.counters.ticks
+        msg.law, msg.estimator = self.law, self.estimator
         msg.arm_names = self.arm_names
         msg.joint_names = self.all_joints
+        n = len(self.arm_names)
+        msg.ee_wrench_required = [Wrench() for _ in range(n)]
+        msg.ee_wrench_internal = [Wrench() for _ in range(n)]
+        msg.ee_wrench_measured = [Wrench() for _ in range(n)]
+        msg.ee_position_error = [Vector3() for _ in range(n)]
+        msg.ee_orientation_error = [Vector3() for _ in range(n)]
+        return msg
+
+    def _fill_state(
+        self, cmd: EffortCommand, output: ControlOutput | None, status: int, compute_s: float
+    ) -> None:
+        msg = self._state_msg
+        msg.header.stamp = cmd.header.stamp
+        msg.tick = self.counters.ticks
         msg.effort_commanded = cmd.effort
         msg.compute_time_s = compute_s
         obj = self.latest[topics.OBJECT_ODOM].value
         if obj is not None:
             _set_pose(msg.object_pose, obj.position, obj.rotation)
-            t = cmd.header.stamp.sec + 1e-9 * cmd.header.stamp.nanosec
-            desired = self.trajectory.sample(t)
+        desired = self._desired
+        if desired is not None:
             _set_pose(msg.object_pose_desired, desired.position, desired.rotation)
-        if output is None:
+        n = len(self.arm_names)
+        for i, name in enumerate(self.arm_names):
+            measured = self.latest[topics.ft_wrench(name)].value
+            _set_wrench(msg.ee_wrench_measured[i], measured if measured is not None else _ZERO6)
+        if output is None:  # safe output: no law ran, its diagnostics are zero
             msg.effort_unsaturated = cmd.effort
             msg.effort_saturated = [False] * len(cmd.effort)
             msg.status = status
-            return msg
+            for field_name in ("object_position_error", "object_orientation_error"):
+                _set3(getattr(msg, field_name), _ZERO6[:3])
+            _set_wrench(msg.contact_wrench_estimated, _ZERO6)
+            _set_wrench(msg.object_wrench_required, _ZERO6)
+            msg.jacobian_damping = [0.0] * n
+            for i in range(n):
+                _set_wrench(msg.ee_wrench_required[i], _ZERO6)
+                _set_wrench(msg.ee_wrench_internal[i], _ZERO6)
+                _set3(msg.ee_position_error[i], _ZERO6[:3])
+                _set3(msg.ee_orientation_error[i], _ZERO6[:3])
+            return
         d = output.diagnostics
         if output.any_saturated:
             status |= MicState.STATUS_EFFORT_SATURATED
@@ -610,7 +640,7 @@ class MicNode(Node):
             status |= MicState.STATUS_JACOBIAN_DAMPED
         msg.status = status
         msg.effort_unsaturated = np.concatenate(output.efforts_unsaturated).tolist()
-        msg.effort_saturated = [bool(v) for v in np.concatenate(output.saturated)]
+        msg.effort_saturated = np.concatenate(output.saturated).tolist()
         _set3(msg.object_position_error, d.object_error[:3])
         _set3(msg.object_orientation_error, d.object_error[3:])
         _set3(msg.object_twist_error.linear, d.object_error_rate[:3])
@@ -619,24 +649,12 @@ class MicNode(Node):
         _set_wrench(msg.object_wrench_required, d.object_wrench_required)
         msg.grasp_condition_number = float(d.grasp_condition_number)
         msg.grasp_regularization = float(d.grasp_regularization)
-        msg.jacobian_damping = [float(v) for v in d.jacobian_damping]
-        for i, name in enumerate(self.arm_names):
-            required, internal, measured = Wrench(), Wrench(), Wrench()
-            _set_wrench(required, d.ee_wrench_required[i])
-            _set_wrench(internal, d.ee_wrench_internal[i])
-            _set_wrench(measured, self.latest[topics.ft_wrench(name)].value)
-            msg.ee_wrench_required.append(required)
-            msg.ee_wrench_internal.append(internal)
-            msg.ee_wrench_measured.append(measured)
-            position_error, orientation_error = (
-                type(msg.object_position_error)(),
-                type(msg.object_position_error)(),
-            )
-            _set3(position_error, d.ee_error[i, :3])
-            _set3(orientation_error, d.ee_error[i, 3:])
-            msg.ee_position_error.append(position_error)
-            msg.ee_orientation_error.append(orientation_error)
-        return msg
+        msg.jacobian_damping = d.jacobian_damping.tolist()
+        for i in range(n):
+            _set_wrench(msg.ee_wrench_required[i], d.ee_wrench_required[i])
+            _set_wrench(msg.ee_wrench_internal[i], d.ee_wrench_internal[i])
+            _set3(msg.ee_position_error[i], d.ee_error[i, :3])
+            _set3(msg.ee_orientation_error[i], d.ee_error[i, 3:])
 
 
 def main(args: list[str] | None = None) -> int:

@@ -108,7 +108,7 @@ class Run:
     env: dict[str, str]
     children: list[Child] = field(default_factory=list)
 
-    def start(self, name: str, cmd: list[str | Path]) -> Child:
+    def start(self, name: str, cmd: list[str | Path], cpus: set[int] | None = None) -> Child:
         log = self.out_dir / f"{name}.log"
         handle = log.open("wb")
         popen = subprocess.Popen(
@@ -119,6 +119,10 @@ class Run:
             env=self.env,
             start_new_session=True,  # Ctrl-C on the terminal reaches mic_run only
         )
+        if cpus:
+            # A lockstep ping-pong is wake-up bound: the pair runs much faster on one core.
+            with contextlib.suppress(OSError):
+                os.sched_setaffinity(popen.pid, cpus)
         child = Child(name, popen, log, handle)
         self.children.append(child)
         return child
@@ -196,6 +200,12 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         default=60.0,
         help="wall seconds for the processes to connect",
     )
+    parser.add_argument(
+        "--cpu-placement",
+        choices=("auto", "none"),
+        default="auto",
+        help="auto: the lockstep pair (sim_node, mic_node) shares one core, mic_record gets the others",
+    )
     args = parser.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
@@ -245,6 +255,10 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
         env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         run = Run(args, out_dir, env)
+        available = sorted(os.sched_getaffinity(0))
+        pair_cpus = recorder_cpus = None
+        if args.cpu_placement == "auto" and len(available) >= 2 and not args.realtime:
+            pair_cpus, recorder_cpus = {available[0]}, set(available[1:])
         print(
             f"mic_run: {scenario.name} with {law}, {duration:g} s of sim time "
             f"({'real time' if args.realtime else 'lockstep'}), ROS_DOMAIN_ID={domain}",
@@ -270,6 +284,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     "--scenario",
                     scenario.name,
                 ],
+                recorder_cpus,
             )
             run.start(
                 "sim_node",
@@ -285,6 +300,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     "-p",
                     "status_period_ticks:=100",
                 ],
+                pair_cpus,
             )
             wait_for_recorder(node, run, deadline)
             mic_args = [
@@ -299,8 +315,14 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 mic_args += ["-p", f"estimator:={args.estimator}"]
             if args.realtime:
                 mic_args += ["-p", "tick_source:=timer"]
+            else:
+                # Lockstep takes the stamped /mic/effort_command; the per-arm topics (the
+                # ros2_control interface real hardware listens on) would only add traffic.
+                mic_args += ["-p", "publish_per_arm:=false"]
             run.start(
-                "mic_node", [executable("mic_controller", "mic_node"), "--ros-args", *mic_args]
+                "mic_node",
+                [executable("mic_controller", "mic_node"), "--ros-args", *mic_args],
+                pair_cpus,
             )
             progress = Progress(duration)
             sim_started = None

@@ -229,41 +229,57 @@ class SimNode(Node):
         """Publish this tick's sensors. A re-publication of the same tick (lockstep, before the
         first command) sends the very same messages: the noise is drawn once per tick."""
         if self._sensor_tick != self.tick:
-            self._sensor_messages = self._sensor_messages_for_tick()
+            self._sensor_messages_for_tick()
             self._sensor_tick = self.tick
         for publisher, message in self._sensor_messages:
             publisher.publish(message)
         self._published_wall = time.monotonic()
 
+    def _make_sensor_messages(self) -> list[tuple[Any, Any]]:
+        """The tick's messages, built once and refilled in place every tick (building ROS
+        messages from scratch is a large part of a Python node's per-tick cost)."""
+        js = JointState(name=self.joint_names)
+        odom = Odometry()
+        odom.header.frame_id = topics.WORLD_FRAME
+        odom.child_frame_id = topics.OBJECT_FRAME
+        wrenches = [WrenchStamped() for _ in self.pub_wrench]
+        contact = WrenchStamped()
+        for w in (*wrenches, contact):
+            w.header.frame_id = topics.WORLD_FRAME
+        return [
+            (self.pub_clock, Clock()),
+            (self.pub_joints, js),
+            *zip(self.pub_wrench, wrenches, strict=True),
+            (self.pub_odom, odom),
+            (self.pub_contact, contact),
+        ]
+
     def _sensor_messages_for_tick(self) -> list[tuple[Any, Any]]:
+        if not self._sensor_messages:
+            self._sensor_messages = self._make_sensor_messages()
         stamp = _stamp(self.now_ns())
         m: Measurement = self.noise.apply(self.plant.measure())
-        out: list[tuple[Any, Any]] = [(self.pub_clock, Clock(clock=stamp))]
-        js = JointState()
+        messages = self._sensor_messages
+        n = len(self.pub_wrench)
+        clock, js = messages[0][1], messages[1][1]
+        odom, contact = messages[2 + n][1], messages[3 + n][1]
+        clock.clock = stamp
         js.header.stamp = stamp
-        js.name = self.joint_names
         js.position = np.concatenate([a.q for a in m.arms]).tolist()
         js.velocity = np.concatenate([a.qdot for a in m.arms]).tolist()
         js.effort = np.concatenate([a.effort for a in m.arms]).tolist()
-        out.append((self.pub_joints, js))
-        for pub, arm in zip(self.pub_wrench, m.arms, strict=True):
-            out.append((pub, _wrench(stamp, arm.wrench_on_object)))
-        odom = Odometry()
+        for (_, msg), arm in zip(messages[2 : 2 + n], m.arms, strict=True):
+            _fill_wrench(msg, stamp, arm.wrench_on_object)
         odom.header.stamp = stamp
-        odom.header.frame_id = topics.WORLD_FRAME
-        odom.child_frame_id = topics.OBJECT_FRAME
         pose = odom.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = (float(v) for v in m.object_position)
-        qx, qy, qz, qw = (float(v) for v in quaternion_from_rotation(m.object_rotation))
-        pose.orientation.x, pose.orientation.y, pose.orientation.z, pose.orientation.w = qx, qy, qz, qw
-        body_lin = m.object_rotation.T @ m.object_twist[:3]  # ROS: twist in child_frame_id
-        body_ang = m.object_rotation.T @ m.object_twist[3:]
-        t = odom.twist.twist
-        t.linear.x, t.linear.y, t.linear.z = (float(v) for v in body_lin)
-        t.angular.x, t.angular.y, t.angular.z = (float(v) for v in body_ang)
-        out.append((self.pub_odom, odom))
-        out.append((self.pub_contact, _wrench(stamp, m.contact_wrench)))
-        return out
+        pose.position.x, pose.position.y, pose.position.z = m.object_position.tolist()
+        o = pose.orientation
+        o.x, o.y, o.z, o.w = quaternion_from_rotation(m.object_rotation).tolist()
+        t = odom.twist.twist  # ROS: the twist is in child_frame_id, the object's body frame
+        t.linear.x, t.linear.y, t.linear.z = (m.object_rotation.T @ m.object_twist[:3]).tolist()
+        t.angular.x, t.angular.y, t.angular.z = (m.object_rotation.T @ m.object_twist[3:]).tolist()
+        _fill_wrench(contact, stamp, m.contact_wrench)
+        return messages
 
     def publish_status(self) -> None:
         msg = SimStatus()
@@ -320,14 +336,10 @@ class SimNode(Node):
         return self.tick >= limit
 
 
-def _wrench(stamp: Time, w: np.ndarray) -> WrenchStamped:
-    msg = WrenchStamped()
+def _fill_wrench(msg: WrenchStamped, stamp: Time, w: np.ndarray) -> None:
     msg.header.stamp = stamp
-    msg.header.frame_id = topics.WORLD_FRAME
     f, m = msg.wrench.force, msg.wrench.torque
-    f.x, f.y, f.z = (float(v) for v in w[:3])
-    m.x, m.y, m.z = (float(v) for v in w[3:])
-    return msg
+    f.x, f.y, f.z, m.x, m.y, m.z = w.tolist()
 
 
 def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:

@@ -74,6 +74,23 @@ def print_table(title: str, rows: Sequence[Row]) -> None:
     print("(times in microseconds per call; ratio = figure median / floor median)")
 
 
+def print_runs_summary(runs: Sequence[Sequence[Row]]) -> None:
+    """Per figure, over repeated runs: the median and range of its median [us] and of its ratio."""
+    print(f"over {len(runs)} runs: median (min - max)")
+    for i, row in enumerate(runs[0]):
+        medians = [rows[i].figure.median_us for rows in runs]
+        floors = [rows[i].floor.median_us for rows in runs]
+        ratios = [rows[i].ratio for rows in runs]
+        print(
+            f"{row.figure.name:<34} {_spread(medians, '.1f')} us"
+            f"   floor {_spread(floors, '.1f')} us   ratio {_spread(ratios, '.2f')}"
+        )
+
+
+def _spread(values: Sequence[float], spec: str) -> str:
+    return f"{float(np.median(values)):{spec}} ({min(values):{spec}} - {max(values):{spec}})"
+
+
 def write_json(path: str | Path, benchmark: str, rows: Sequence[Row], **extra: object) -> None:
     """The rows (and anything in ``extra``) as JSON, with the interpreter and machine."""
     document = {

@@ -12,7 +12,7 @@ Floor, in the same loop on the same states: the Pinocchio calls a tick needs for
 (forwardKinematics with v and a = 0, updateFramePlacement, getFrameClassicalAcceleration,
 computeJointJacobians, getFrameJacobian, crba, computeMinverse, nonLinearEffects).
 
-Usage: ``python bench/controller_step.py [--ticks N] [--json out.json] [--profile mic]``
+Usage: ``python bench/controller_step.py [--ticks N] [--runs N] [--json out.json] [--profile mic]``
 """
 
 from __future__ import annotations
@@ -30,7 +30,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 import pybullet_data
-from _bench_common import Row, Timing, print_table, write_json
+from _bench_common import Row, Timing, print_runs_summary, print_table, write_json
 
 from mic_controller.core.arm_model import ArmModel
 from mic_controller.core.estimator import ContactEstimator
@@ -206,10 +206,15 @@ def make_floor(arms: list[ArmModel]) -> Callable[[ControllerInput], None]:
     return floor
 
 
-def run(ticks: int, warmup: int) -> list[Row]:
+def run(ticks: int, warmup: int, runs: int = 1) -> list[list[Row]]:
+    """``runs`` measurements on the same inputs, each with fresh controllers."""
     arms = make_arms()
-    controllers = {law: make_controller(arms, law) for law in (Law.MIC, Law.OIC)}
     inputs = make_inputs(arms, warmup + ticks)
+    return [measure(arms, inputs, warmup) for _ in range(runs)]
+
+
+def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) -> list[Row]:
+    controllers = {law: make_controller(arms, law) for law in (Law.MIC, Law.OIC)}
     floor = make_floor(arms)
 
     def compute_both(inp: ControllerInput) -> None:
@@ -258,6 +263,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--ticks", type=int, default=3000, help="measured ticks (default 3000)")
     parser.add_argument("--warmup", type=int, default=200, help="unmeasured first ticks")
+    parser.add_argument(
+        "--runs",
+        type=int,
+        default=1,
+        help="repeat the measurement (default 1); with more, "
+        "a summary of the runs' medians and ratios follows the tables",
+    )
     parser.add_argument("--json", metavar="PATH", help="also write the results as JSON")
     parser.add_argument(
         "--profile", choices=[m.value for m in Law], help="print a cProfile of one law instead"
@@ -266,10 +278,21 @@ def main() -> None:
     if args.profile:
         profile(Law(args.profile), args.ticks)
         return
-    rows = run(args.ticks, args.warmup)
-    print_table(f"controller tick, 2 x 7-DOF iiwa, {args.ticks} ticks", rows)
+    results = run(args.ticks, args.warmup, max(args.runs, 1))
+    for k, rows in enumerate(results):
+        run_label = f", run {k + 1} of {len(results)}" if len(results) > 1 else ""
+        print_table(f"controller tick, 2 x 7-DOF iiwa, {args.ticks} ticks{run_label}", rows)
+    if len(results) > 1:
+        print_runs_summary(results)
     if args.json:
-        write_json(args.json, "controller_step", rows, ticks=args.ticks, warmup=args.warmup)
+        write_json(
+            args.json,
+            "controller_step",
+            results[-1],
+            ticks=args.ticks,
+            warmup=args.warmup,
+            runs=[[row.ratio for row in rows] for rows in results],
+        )
 
 
 if __name__ == "__main__":

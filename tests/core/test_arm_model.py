@@ -554,6 +554,25 @@ def test_damped_inverse_of_other_sizes_uses_one_unit_block_unless_told() -> None
 
 
 @pytest.mark.parametrize(
+    "s_min", [10.0 * SINGULAR_RATIO, 1.01 * SINGULAR_RATIO, 0.5 * SINGULAR_RATIO]
+)
+def test_damped_inverse_does_not_depend_on_the_order_of_the_rows(s_min: float) -> None:
+    """The twist layout (linear rows first) and any other order of the same rows agree."""
+    rng = np.random.default_rng(11)
+    U, _ = np.linalg.qr(rng.normal(size=(6, 6)))
+    D = np.diag([2.0, 2.0, 2.0, 40.0, 40.0, 40.0]) ** 0.5  # mixed units: 1/kg vs 1/(kg m^2)
+    A = D @ U @ np.diag([1.0, 0.7, 0.4, 0.2, 0.05, s_min]) @ U.T @ D
+    A = 0.5 * (A + A.T)
+    order = np.array([3, 0, 4, 1, 5, 2])
+    inverse, lam2 = damped_inverse(A)
+    permuted, lam2_permuted = damped_inverse(A[np.ix_(order, order)], (order >= 3).tolist())
+    assert lam2_permuted == pytest.approx(lam2, rel=1e-9, abs=1e-15)
+    np.testing.assert_allclose(
+        permuted, inverse[np.ix_(order, order)], rtol=0, atol=1e-10 * np.abs(inverse).max()
+    )
+
+
+@pytest.mark.parametrize(
     ("A", "message"),
     [
         (np.full((6, 6), np.nan), "A must be finite"),

@@ -167,3 +167,17 @@ def test_bad_estimator_settings_are_refused() -> None:
         ContactEstimator(obj, "magic")
     with pytest.raises(ValueError, match="cutoff_hz must be below half the sample rate"):
         ContactEstimator(obj, "fd1", filter_cutoff_hz=600.0, sample_rate_hz=1000.0)
+
+
+def test_given_object_terms_give_the_estimate_the_estimator_computes() -> None:
+    obj = RigidObject.create(2.0, np.diag([0.01, 0.02, 0.03]))
+    rng = np.random.default_rng(3)
+    own, given = ContactEstimator(obj, "fd1"), ContactEstimator(obj, "fd1")
+    for k in range(5):
+        R, twist = rotation_from_vector(rng.normal(size=3)), rng.normal(size=6)
+        sample = ObjectSample(1e-3 * k, rng.normal(size=3), R, twist)
+        net = rng.normal(size=6)
+        np.testing.assert_array_equal(
+            given.estimate(sample, net, np.zeros(6), np.zeros(6), None, obj.terms(R, twist[3:])),
+            own.estimate(sample, net, np.zeros(6), np.zeros(6)),
+        )

@@ -9,11 +9,14 @@ from hypothesis import strategies as st
 from hypothesis.extra.numpy import arrays
 
 from mic_controller.core.grasp import (
+    BODY_FRAME_MAX_CONDITION,
+    BodyFrameDistribution,
     grasp_matrix,
     squeeze_wrenches,
     weighted_pseudoinverse,
 )
 from mic_controller.core.object_dynamics import RigidObject
+from mic_controller.core.spatial import rotation_from_vector
 
 finite = st.floats(min_value=-1.0, max_value=1.0, allow_nan=False, allow_infinity=False)
 
@@ -176,3 +179,73 @@ def test_a_squeeze_pair_with_coinciding_points_is_refused() -> None:
         squeeze_wrenches([[0, 0, 0], [0, 0, 0]], [(0, 1)], [1.0])
     with pytest.raises(ValueError, match="two distinct grasps"):
         squeeze_wrenches([[0, 0, 0], [1, 0, 0]], [(0, 2)], [1.0])
+
+
+# -- the body-frame distribution: Eq. 9 once, rotated every tick ---------------------------
+
+
+def _rotation_invariant_weights(n: int, rng: np.random.Generator) -> list[np.ndarray | None]:
+    """None, force against moment, one arm against another, and a coupled K (x) 1_3."""
+    per_block = np.diag(np.repeat(rng.uniform(0.1, 10.0, 2 * n), 3))
+    per_arm = np.diag(np.repeat(rng.uniform(0.1, 10.0, n), 6))
+    K = rng.normal(size=(2 * n, 2 * n))
+    coupled = np.kron(K @ K.T + 2 * n * np.eye(2 * n), np.eye(3))
+    return [None, per_block, per_arm, coupled]
+
+
+@pytest.mark.parametrize("n", [1, 2, 3, 4])
+def test_the_rotated_body_frame_distribution_is_the_one_computed_at_the_rotation(n: int) -> None:
+    rng = np.random.default_rng(n)
+    r_body = rng.uniform(-0.5, 0.5, (n, 3))
+    for W in _rotation_invariant_weights(n, rng):
+        body = BodyFrameDistribution.create(r_body, W)
+        assert body is not None
+        for _ in range(5):
+            R = rotation_from_vector(rng.uniform(-3.0, 3.0, 3))
+            at = body.at(R)
+            direct = weighted_pseudoinverse(grasp_matrix(r_body @ R.T), W)
+            rotated = at.matrices()
+            np.testing.assert_allclose(at.grasp_points, r_body @ R.T, rtol=0, atol=1e-15)
+            for a, b in (
+                (rotated.G, direct.G),
+                (rotated.G_pinv, direct.G_pinv),
+                (rotated.null_projector, direct.null_projector),
+            ):
+                np.testing.assert_allclose(a, b, rtol=0, atol=1e-13 * max(1.0, np.abs(b).max()))
+            assert at.condition_number == pytest.approx(direct.condition_number, rel=1e-12)
+            assert at.regularization == direct.regularization == 0.0
+            # What the tick uses: the products, without forming the matrices.
+            F = rng.normal(size=6 * n)
+            w = rng.normal(size=6)
+            np.testing.assert_allclose(at.net_wrench(F), direct.G @ F, rtol=0, atol=1e-13)
+            np.testing.assert_allclose(
+                at.required_end_effector_wrenches(w, F),
+                direct.required_end_effector_wrenches(w, F),
+                rtol=0,
+                atol=1e-12,
+            )
+            np.testing.assert_allclose(
+                at.internal_wrenches(F), direct.internal_wrenches(F), rtol=0, atol=1e-12
+            )
+
+
+def test_the_body_frame_distribution_declines_what_does_not_rotate_with_the_object() -> None:
+    r_body = np.array([[-0.15, 0.0, 0.0], [0.15, 0.0, 0.0]])
+    # Anisotropic within a block: W does not commute with rotations.
+    assert BodyFrameDistribution.create(r_body, np.diag([1.0, 2.0, 3.0, 1.0, 1.0, 1.0] * 2)) is None
+    # A full SPD weight.
+    A = np.random.default_rng(0).normal(size=(12, 12))
+    assert BodyFrameDistribution.create(r_body, A @ A.T + 12 * np.eye(12)) is None
+    # Ill-conditioned (and regularised): left to the direct computation.
+    point_contacts = np.diag(([1.0] * 3 + [1e12] * 3) * 2)
+    assert weighted_pseudoinverse(grasp_matrix(r_body), point_contacts).regularized
+    assert BodyFrameDistribution.create(r_body, point_contacts) is None
+    assert BodyFrameDistribution.create(r_body, np.diag(([1.0] * 3 + [1e5] * 3) * 2)) is None
+    # Arguments the direct computation refuses (it reports them, every tick).
+    assert BodyFrameDistribution.create(r_body, -np.eye(12)) is None
+    assert BodyFrameDistribution.create(r_body, np.eye(6)) is None
+    assert BodyFrameDistribution.create([[0.0, np.nan, 0.0]]) is None
+    assert BodyFrameDistribution.create(np.zeros((0, 3))) is None
+    body = BodyFrameDistribution.create(r_body, np.diag(([1.0] * 3 + [10.0] * 3) * 2))
+    assert body is not None
+    assert body.body.condition_number < BODY_FRAME_MAX_CONDITION

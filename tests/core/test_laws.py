@@ -10,7 +10,7 @@ against the designated impedance of Eq. 17 at any instant, without integration e
 from __future__ import annotations
 
 import os
-from dataclasses import dataclass
+from dataclasses import dataclass, fields
 
 import numpy as np
 import pybullet_data
@@ -23,7 +23,9 @@ from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.laws import (
     ArmState,
     ControllerInput,
+    ControlOutput,
     CooperativeController,
+    Diagnostics,
     Grasp,
     Law,
     ObjectState,
@@ -361,3 +363,139 @@ def test_efforts_are_clipped_to_the_urdf_limits_and_reported(translated_world: R
     ):
         assert np.all(np.abs(tau) <= arm.effort_limits + 1e-12)
         np.testing.assert_array_equal(mask, np.abs(raw) > arm.effort_limits)
+
+
+# -- the tick's fast paths give what the direct computation gives ---------------------------
+
+
+class _DirectController(CooperativeController):
+    """The controller without the body-frame grasp distribution: Eq. 9 solved at every tick's
+    rotation, as the reference for the fast path."""
+
+    def _body_frame(self) -> None:
+        return None
+
+
+def _fd1_controller(
+    law: str,
+    cls: type[CooperativeController] = CooperativeController,
+    weight: np.ndarray | None = None,
+    arms: list[ArmModel] | None = None,
+) -> CooperativeController:
+    return cls(
+        arms or make_arms(),
+        BOX,
+        GRASPS,
+        GAINS,
+        GAINS,
+        ContactEstimator(BOX, "fd1"),
+        law=Law(law),
+        weight=weight,
+        squeeze=SqueezeSetpoint(((0, 1),), (12.0,)),
+    )
+
+
+def _random_inputs(ticks: int, seed: int) -> list[ControllerInput]:
+    """Arbitrary (not rigidly consistent) measurements around the grasp posture."""
+    rng = np.random.default_rng(seed)
+    seed_q = np.array([0.0, 0.7, 0.0, -1.3, 0.0, 0.9, 0.0])
+    out = []
+    for k in range(ticks):
+        arms = [
+            ArmState(
+                seed_q + rng.uniform(-0.2, 0.2, 7), rng.normal(size=7), 10.0 * rng.normal(size=6)
+            )
+            for _ in GRASPS
+        ]
+        obj = ObjectState(
+            HOME + 0.02 * rng.normal(size=3),
+            rotation_from_vector(rng.uniform(-0.5, 0.5, 3)),
+            0.2 * rng.normal(size=6),
+        )
+        desired = RigidMotion(
+            HOME + 0.02 * rng.normal(size=3),
+            rotation_from_vector(rng.uniform(-0.5, 0.5, 3)),
+            0.2 * rng.normal(size=6),
+            rng.normal(size=6),
+        )
+        out.append(ControllerInput(1e-3 * k, obj, arms, desired, None))
+    return out
+
+
+def _assert_same_output(a: ControlOutput, b: ControlOutput, rtol: float) -> None:
+    def close(x: object, y: object) -> None:
+        x, y = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        np.testing.assert_allclose(x, y, rtol=0, atol=rtol * max(1.0, np.abs(y).max()))
+
+    for x, y in zip(
+        a.efforts + a.efforts_unsaturated, b.efforts + b.efforts_unsaturated, strict=True
+    ):
+        close(x, y)
+    for m, k in zip(a.saturated, b.saturated, strict=True):
+        np.testing.assert_array_equal(m, k)
+    for f in fields(Diagnostics):
+        close(getattr(a.diagnostics, f.name), getattr(b.diagnostics, f.name))
+
+
+W_PER_ARM = np.diag([1.0] * 6 + [3.0] * 6)
+W_PER_BLOCK = np.diag(([1.0] * 3 + [0.2] * 3) * 2)
+
+
+@pytest.mark.parametrize("law", ["mic", "oic", "impedance"])
+@pytest.mark.parametrize("weight", [None, W_PER_ARM, W_PER_BLOCK], ids=["1", "arm", "block"])
+def test_the_body_frame_grasp_distribution_gives_the_direct_computation(
+    law: str, weight: np.ndarray | None
+) -> None:
+    fast, direct = (
+        _fd1_controller(law, weight=weight),
+        _fd1_controller(law, _DirectController, weight),
+    )
+    for inp in _random_inputs(20, seed=3):
+        _assert_same_output(fast.step(inp), direct.step(inp), rtol=1e-12)
+    assert fast._body is not None  # the fast path was taken
+
+
+def test_a_rotation_the_body_frame_does_not_fit_takes_the_direct_computation() -> None:
+    # R R^T = 1 is all the rotation check asks, so a reflection passes it; the body-frame
+    # distribution needs det R = +1 (and orthonormality to rounding).
+    fast, direct = _fd1_controller("mic"), _fd1_controller("mic", _DirectController)
+    for k, inp in enumerate(_random_inputs(6, seed=4)):
+        R = inp.object.rotation
+        R = -R if k % 2 else R + 1e-8 * np.outer([1.0, -1.0, 0.5], [0.2, 0.1, -0.3])
+        odd = ControllerInput(
+            inp.t, ObjectState(inp.object.position, R, inp.object.twist), inp.arms, inp.desired
+        )
+        _assert_same_output(fast.step(odd), direct.step(odd), rtol=0.0)
+
+
+def test_editing_the_weight_or_a_grasp_in_place_reaches_the_next_tick() -> None:
+    weight = W_PER_ARM.copy()
+    grasps = [
+        Grasp.create(g.r_com_to_grasp_body.copy(), g.rotation_object_to_grasp) for g in GRASPS
+    ]
+    ctrl = _fd1_controller("mic", weight=weight)
+    ctrl.grasps = grasps
+    inputs = _random_inputs(4, seed=5)
+    ctrl.step(inputs[0])
+    weight[6:, 6:] *= 4.0  # still one scalar per arm: the body frame applies
+    grasps[1].r_com_to_grasp_body[2] = 0.03
+
+    reference = _fd1_controller("mic", _DirectController, weight.copy())
+    reference.grasps = [
+        Grasp.create(g.r_com_to_grasp_body.copy(), g.rotation_object_to_grasp) for g in grasps
+    ]
+    reference.step(inputs[0])
+    for inp in inputs[1:]:
+        _assert_same_output(ctrl.step(inp), reference.step(inp), rtol=1e-12)
+
+
+def test_an_arm_with_its_task_axes_listed_in_another_order_gets_the_same_efforts() -> None:
+    reordered = [
+        ArmModel(IIWA, EE, base_position=[-0.8, 0.0, 0.0], task_axes=[1, 0, 2, 5, 3, 4]),
+        make_arms()[1],
+    ]
+    a, b = _fd1_controller("mic", arms=reordered), _fd1_controller("mic")
+    for inp in _random_inputs(5, seed=6):
+        out_a, out_b = a.step(inp), b.step(inp)
+        for x, y in zip(out_a.efforts_unsaturated, out_b.efforts_unsaturated, strict=True):
+            np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * np.abs(y).max())

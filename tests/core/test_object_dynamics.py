@@ -123,3 +123,19 @@ def test_a_zero_quaternion_is_refused() -> None:
         rotation_from_quaternion(np.zeros(4))
     with pytest.raises(ValueError, match="quaternion must be finite"):
         rotation_from_quaternion(np.array([0, 0, np.inf, 1.0]))
+
+
+def test_the_terms_at_once_are_the_terms_one_by_one() -> None:
+    rng = np.random.default_rng(2)
+    box = RigidObject.create(2.0, [[0.02, 0.001, 0.0], [0.001, 0.03, 0.002], [0.0, 0.002, 0.04]])
+    for _ in range(5):
+        R, w = random_rotation(rng), rng.normal(size=3)
+        terms = box.terms(R, w)
+        np.testing.assert_array_equal(terms.mass_matrix, box.mass_matrix(R))
+        np.testing.assert_array_equal(terms.nonlinear_wrench, box.nonlinear_wrench(R, w))
+        np.testing.assert_array_equal(terms.gravity_wrench, box.gravity_wrench())
+        np.testing.assert_array_equal(terms.mass_matrix[:3, :3], 2.0 * np.eye(3))
+        np.testing.assert_array_equal(terms.mass_matrix[:3, 3:], 0.0)
+    # Each call gets its own arrays: editing one M does not reach the next.
+    box.mass_matrix(np.eye(3))[0, 0] = 99.0
+    assert box.mass_matrix(np.eye(3))[0, 0] == 2.0

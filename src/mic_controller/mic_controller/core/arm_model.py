@@ -19,7 +19,6 @@ operational frame to the model, so that every term refers to the tool point.
 
 from __future__ import annotations
 
-import math
 import operator
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -31,7 +30,7 @@ from numpy.typing import ArrayLike, NDArray
 from scipy.linalg import lapack
 
 from mic_controller.core.object_dynamics import STANDARD_GRAVITY
-from mic_controller.core.validation import FloatArray, as_finite_array, as_positive
+from mic_controller.core.validation import FloatArray, as_finite_array, as_positive, sums_finite
 
 # Damped inverse (see damped_inverse): below SINGULAR_RATIO for the smallest eigenvalue of
 # the block-scaled J H^-1 J^T the inverse is damped, smoothly up to MAX_DAMPING_RATIO. With
@@ -53,9 +52,10 @@ class ArmTerms:
     twist (6) = J q' [m/s, rad/s], jacobian (6 x nv), jdot_qdot (6) = J' q' [m/s^2, rad/s^2]
     (classical acceleration at zero joint acceleration), mass_matrix H and its inverse
     (nv x nv), bias h (nv) [N m], and in the selected task coordinates: task_jacobian
-    (m x nv), task_inertia H~ (m x m), task_bias C~ (m), and the damping l^2 added to the
-    (block-scaled) J H^-1 J^T before inversion (0 when none was needed). Joint-space
-    quantities are in command order. ``q`` and ``qdot`` are the arrays passed to
+    (m x nv), task_inertia H~ (m x m), task_bias C~ (m), the damping l^2 added to the
+    (block-scaled) J H^-1 J^T before inversion (0 when none was needed), and
+    task_jacobian_minv = task_jacobian H^-1 (m x nv), which C~ and the posture torque share.
+    Joint-space quantities are in command order. ``q`` and ``qdot`` are the arrays passed to
     :meth:`ArmModel.compute` (not copies); every other array belongs to these terms alone: a
     later ``compute`` does not change it. With all six task axes and the URDF's joint order,
     ``task_jacobian`` is ``jacobian`` (the same array).
@@ -75,6 +75,7 @@ class ArmTerms:
     task_inertia: FloatArray
     task_bias: FloatArray
     damping: float
+    task_jacobian_minv: FloatArray
 
 
 def _rotation(name: str, value: ArrayLike) -> FloatArray:
@@ -85,22 +86,6 @@ def _rotation(name: str, value: ArrayLike) -> FloatArray:
             f"{name} must be a rotation matrix (orthonormal, det +1), got {R.tolist()}"
         )
     return R
-
-
-def _finite_vector(name: str, value: ArrayLike, size: int) -> FloatArray:
-    """``value`` as a finite float64 vector of ``size``; a fast path for one that already is.
-
-    x.x is finite exactly when every entry is, barring overflow for entries beyond ~1e154,
-    which the full check then accepts.
-    """
-    if (
-        type(value) is np.ndarray
-        and value.dtype is _FLOAT64
-        and value.shape == (size,)
-        and math.isfinite(value @ value)
-    ):
-        return value
-    return as_finite_array(name, value, (size,))
 
 
 class ArmModel:
@@ -281,6 +266,11 @@ class ArmModel:
     def n_task(self) -> int:
         return len(self.task_axes)
 
+    @property
+    def all_task_axes(self) -> bool:
+        """The arm controls the whole world-frame twist, axes in order (task_axes 0..5)."""
+        return self._all_axes
+
     # -- the terms ----------------------------------------------------------------------
 
     def _to_pinocchio(self, values: FloatArray, out: FloatArray) -> FloatArray:
@@ -299,15 +289,19 @@ class ArmModel:
             and qdot.dtype is _FLOAT64
             and q.shape == self._shape
             and qdot.shape == self._shape
-            and math.isfinite(q @ q + qdot @ qdot)
+            and sums_finite(q)
+            and sums_finite(qdot)
         ):
             q_cmd, v_cmd = q, qdot
         else:
             q_cmd = as_finite_array("q", q, self._shape)
             v_cmd = as_finite_array("qdot", qdot, self._shape)
         model, data, fid = self.model, self.data, self._frame_id
-        qp = self._to_pinocchio(q_cmd, self._q)
-        vp = self._to_pinocchio(v_cmd, self._v)
+        if self._identity_order:
+            qp, vp = q_cmd, v_cmd
+        else:
+            qp = self._to_pinocchio(q_cmd, self._q)
+            vp = self._to_pinocchio(v_cmd, self._v)
 
         # One pass: kinematics with q' (and zero joint acceleration, so data.a is the bias
         # acceleration), joint Jacobians, H (crba, full symmetric) and h = C q' + g.
@@ -315,7 +309,9 @@ class ArmModel:
         pose = pin.updateFramePlacement(model, data, fid).homogeneous  # a fresh 4x4 array
         # J' q': classical acceleration of the frame at zero joint acceleration.
         jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _WORLD).vector
-        J = pin.getFrameJacobian(model, data, fid, _WORLD).reshape(6, self.nv)  # (6,) if nv = 1
+        J = pin.getFrameJacobian(model, data, fid, _WORLD)
+        if J.ndim == 1:  # (6,) if nv = 1
+            J = J.reshape(6, 1)
         H_inv = pin.computeMinverse(model, data, qp)
         if self._identity_order:
             H = data.M.copy()  # data.M and data.nle are views into data: copy
@@ -330,16 +326,16 @@ class ArmModel:
         else:
             J_t, jdot_t = J[self.task_axes], jdot_qdot[self.task_axes]
 
-        JH_inv = J_t @ H_inv  # J H^-1
-        A = JH_inv @ J_t.T  # J H^-1 J^T: the task-space inverse inertia
-        task_inertia, damping = _damped_inverse(A, self._block_mean)  # H~, Eq. 2
-        task_bias = task_inertia @ (JH_inv @ h - jdot_t)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
+        JH_inv = J_t.dot(H_inv)  # J H^-1
+        A = JH_inv.dot(J_t.T)  # J H^-1 J^T: the task-space inverse inertia
+        task_inertia, damping = _damped_inverse(A, self._block_mean, self._all_axes)  # H~, Eq. 2
+        task_bias = task_inertia.dot(JH_inv.dot(h) - jdot_t)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
         return ArmTerms(  # positional, in field order: q, qdot, position, rotation, twist, ...
             q_cmd,
             v_cmd,
             pose[:3, 3],
             pose[:3, :3],
-            J @ v_cmd,
+            J.dot(v_cmd),
             J,
             jdot_qdot,
             H,
@@ -349,6 +345,7 @@ class ArmModel:
             task_inertia,
             task_bias,
             damping,
+            JH_inv,
         )
 
     def joint_efforts(self, terms: ArmTerms, task_wrench_world: FloatArray) -> FloatArray:
@@ -358,19 +355,21 @@ class ArmModel:
         Q~; only the arm's task axes act."""
         J_t = terms.task_jacobian
         Q = task_wrench_world if self._all_axes else task_wrench_world[self.task_axes]
-        if self.nv > self.n_task and (self.posture_stiffness > 0.0 or self.posture_damping > 0.0):
+        if self.nv > J_t.shape[0] and (self.posture_stiffness > 0.0 or self.posture_damping > 0.0):
             tau0 = self.posture_stiffness * (self.rest_q - terms.q)
             tau0 -= self.posture_damping * terms.qdot
             # J^T Q + (1 - J^T Jbar^T) tau_0 = J^T (Q - Jbar^T tau_0) + tau_0,
             # with Jbar^T tau_0 = H~ J H^-1 tau_0
-            tau = J_t.T @ (Q - terms.task_inertia @ (J_t @ (terms.mass_matrix_inv @ tau0)))
+            tau: FloatArray = J_t.T.dot(
+                Q - terms.task_inertia.dot(terms.task_jacobian_minv.dot(tau0))
+            )
             tau += tau0
             return tau
-        return np.asarray(J_t.T @ Q, dtype=np.float64)
+        return np.asarray(J_t.T.dot(Q), dtype=np.float64)
 
     def gravity_torque(self, q: ArrayLike) -> FloatArray:
         """g(q) [N m], command order."""
-        qp = self._to_pinocchio(_finite_vector("q", q, self.nv), self._q)
+        qp = self._to_pinocchio(as_finite_array("q", q, self._shape), self._q)
         gravity = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, qp), np.float64)
         return np.array(gravity[self._index], dtype=np.float64)
 
@@ -411,11 +410,15 @@ def damped_inverse(
         angular = [bool(a) for a in angular_rows]
         if len(angular) != m:
             raise ValueError(f"angular_rows must have {m} entries, got {len(angular)}")
-    return _damped_inverse(A, _block_mean_operator(angular))
+    twist = angular == [False, False, False, True, True, True]
+    return _damped_inverse(A, _block_mean_operator(angular), twist)
 
 
-def _damped_inverse(A: FloatArray, block_mean: FloatArray) -> tuple[FloatArray, float]:
-    """damped_inverse with the block-mean operator P (see _block_mean_operator) given.
+def _damped_inverse(
+    A: FloatArray, block_mean: FloatArray, twist_rows: bool = False
+) -> tuple[FloatArray, float]:
+    """damped_inverse with the block-mean operator P (see _block_mean_operator) given;
+    ``twist_rows``: P is that of a whole twist (linear rows 0-2, angular rows 3-5).
 
     Fast path, for the well-conditioned case: with A = R^T R (Cholesky), the plain inverse is
     R^-1 R^-T, and 1 / s_min = lambda_max(D^1/2 A^-1 D^1/2) <= trace(D A^-1). So
@@ -424,15 +427,20 @@ def _damped_inverse(A: FloatArray, block_mean: FloatArray) -> tuple[FloatArray, 
     s_min within a factor m of the threshold (or singular, or non-finite: a NaN fails the
     factorisation or the comparison) take the eigen-decomposition path, which decides exactly.
     """
-    d = block_mean @ A.diagonal()
     R, info = lapack.dpotrf(A)  # upper R with A = R^T R; the other triangle is zeroed
     if info == 0:
         R_inv, info = lapack.dtrtri(R, overwrite_c=1)
         if info == 0:
-            inverse = R_inv @ R_inv.T  # exactly symmetric
-            if SINGULAR_RATIO * float(d @ inverse.diagonal()) < 1.0:
+            inverse = R_inv.dot(R_inv.T)  # exactly symmetric
+            if twist_rows:  # trace(D A^-1) in floats, per block: mean(diag A) sum(diag A^-1)
+                a0, a1, a2, a3, a4, a5 = A.diagonal().tolist()
+                b0, b1, b2, b3, b4, b5 = inverse.diagonal().tolist()
+                bound = (a0 + a1 + a2) / 3 * (b0 + b1 + b2) + (a3 + a4 + a5) / 3 * (b3 + b4 + b5)
+            else:
+                bound = float(block_mean.dot(A.diagonal()).dot(inverse.diagonal()))
+            if SINGULAR_RATIO * bound < 1.0:
                 return inverse, 0.0
-    return _damped_inverse_eig(A, d)
+    return _damped_inverse_eig(A, block_mean @ A.diagonal())
 
 
 def _damped_inverse_eig(A: FloatArray, block_diag: FloatArray) -> tuple[FloatArray, float]:

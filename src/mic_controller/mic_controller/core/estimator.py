@@ -29,7 +29,7 @@ from enum import StrEnum
 import numpy as np
 from scipy import signal
 
-from mic_controller.core.object_dynamics import RigidObject
+from mic_controller.core.object_dynamics import ObjectTerms, RigidObject
 from mic_controller.core.spatial import rotation_vector
 from mic_controller.core.validation import FloatArray, as_positive
 
@@ -158,12 +158,15 @@ class ContactEstimator:
         accel_desired: FloatArray,
         accel_commanded_last: FloatArray,
         contact_wrench_exact: FloatArray | None = None,
+        object_terms: ObjectTerms | None = None,
     ) -> FloatArray:
         """F_c_hat [N, N m] at the centre of mass, world frame (Eq. 21).
 
         ``ee_wrench_net`` is G F_e,meas: the net wrench the end-effectors apply at the centre
         of mass, from the wrist force sensors. In ``exact`` mode ``contact_wrench_exact`` is
-        returned as it is (it must be given).
+        returned as it is (it must be given). ``object_terms``: M, F_w and F_o of this
+        estimator's object at ``sample`` when the caller has them already (the control law
+        does); computed here otherwise.
         """
         if self.mode is EstimatorMode.EXACT:
             if contact_wrench_exact is None:
@@ -172,10 +175,17 @@ class ContactEstimator:
             return np.array(contact_wrench_exact, dtype=np.float64)
         accel = self.acceleration_estimate(sample, accel_desired, accel_commanded_last)
         self.last_acceleration = accel
-        obj = self.object
-        M = obj.mass_matrix(sample.rotation)
-        F_w = obj.nonlinear_wrench(sample.rotation, sample.twist[3:])
-        wrench = M @ accel + F_w - obj.gravity_wrench() - ee_wrench_net  # Eq. 21
+        terms = (
+            self.object.terms(sample.rotation, sample.twist[3:])
+            if object_terms is None
+            else object_terms
+        )
+        wrench = (
+            terms.mass_matrix.dot(accel)
+            + terms.nonlinear_wrench
+            - terms.gravity_wrench
+            - ee_wrench_net  # Eq. 21
+        )
         if self._filter is not None:
             wrench = self._filter(wrench)
         return np.asarray(wrench, dtype=np.float64)

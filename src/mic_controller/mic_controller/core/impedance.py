@@ -43,18 +43,18 @@ class ImpedanceGains:
         accel_des: FloatArray,
         error: FloatArray,
         error_rate: FloatArray,
-        contact_wrench: FloatArray,
+        contact_wrench: FloatArray | None = None,
     ) -> FloatArray:
         """x_cmd'' = x_des'' + M_des^-1 (k_d e' + k_p e + F_c) (Eq. 19; the bracket of Eq. 10 and 15).
 
         Imposing x'' = x_cmd'' gives exactly the impedance of Eq. 5:
-        M_des e'' + k_d e' + k_p e = -F_c.
+        M_des e'' + k_d e' + k_p e = -F_c. ``contact_wrench`` None: F_c = 0.
         """
-        return np.asarray(
-            accel_des
-            + self.m_des_inv @ (self.k_d @ error_rate + self.k_p @ error + contact_wrench),
-            dtype=np.float64,
-        )
+        feedback = self.k_d.dot(error_rate) + self.k_p.dot(error)
+        if contact_wrench is not None:
+            feedback += contact_wrench
+        accel: FloatArray = accel_des + self.m_des_inv.dot(feedback)
+        return accel
 
 
 def check_wrench(name: str, value: ArrayLike) -> FloatArray:

@@ -27,6 +27,7 @@ clipped to the arm's effort limits.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -37,17 +38,27 @@ from numpy.typing import ArrayLike
 from mic_controller.core.arm_model import ArmModel, ArmTerms
 from mic_controller.core.estimator import ContactEstimator, ObjectSample
 from mic_controller.core.grasp import (
+    ORTHONORMAL_TOLERANCE,
+    BodyFrameDistribution,
     GraspDistribution,
+    RotatedDistribution,
     grasp_matrix,
     squeeze_wrenches,
     weighted_pseudoinverse,
 )
 from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.object_dynamics import RigidObject
-from mic_controller.core.saturation import saturate
-from mic_controller.core.spatial import cross, pose_error, skew
-from mic_controller.core.trajectory import RigidMotion, grasp_point_motion
-from mic_controller.core.validation import BoolArray, FloatArray, as_finite_array
+from mic_controller.core.saturation import Saturation
+from mic_controller.core.spatial import pose_error
+from mic_controller.core.trajectory import (
+    RigidMotion,
+    grasp_point_acceleration,
+    grasp_point_motion,
+)
+from mic_controller.core.validation import BoolArray, FloatArray, as_finite_array, sums_finite
+
+_FLOAT64 = np.dtype(np.float64)
+_EYE3 = np.eye(3)
 
 
 class Law(StrEnum):
@@ -187,6 +198,13 @@ class CooperativeController:
     weight: FloatArray | None = None
     squeeze: SqueezeSetpoint = field(default_factory=SqueezeSetpoint)
     _accel_commanded_last: FloatArray = field(default_factory=lambda: np.zeros(6), repr=False)
+    # Eq. 9 in the body frame, for the grasps and weight it was built for (see _body_frame),
+    # and each arm's effort clip bounds: kept between ticks.
+    _body_key: list[object] | None = field(default=None, init=False, repr=False, compare=False)
+    _body: BodyFrameDistribution | None = field(default=None, init=False, repr=False, compare=False)
+    _saturation: list[Saturation] = field(
+        default_factory=list, init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         if len(self.arms) != len(self.grasps) or not self.arms:
@@ -206,14 +224,52 @@ class CooperativeController:
         r = np.array([rotation @ g.r_com_to_grasp_body for g in self.grasps])
         return r, weighted_pseudoinverse(grasp_matrix(r), self.weight)
 
+    def _body_frame(self) -> BodyFrameDistribution | None:
+        """Eq. 9 solved once in the body frame, while the grasps and the weight stay what they
+        were (compared by value every tick: they may be replaced or edited at any time); None
+        where it does not apply (see BodyFrameDistribution.create)."""
+        weight = self.weight
+        key: list[object] = []
+        if weight is not None:
+            if type(weight) is not np.ndarray:
+                return None
+            key.append((weight.dtype, weight.shape, weight.tobytes()))
+        for g in self.grasps:
+            r = g.r_com_to_grasp_body
+            if type(r) is not np.ndarray or r.dtype is not _FLOAT64:
+                return None
+            key.append(r.tobytes())
+        if key != self._body_key:
+            self._body = BodyFrameDistribution.create(
+                [g.r_com_to_grasp_body for g in self.grasps], weight
+            )
+            self._body_key = key
+        return self._body
+
     def step(self, inp: ControllerInput) -> ControlOutput:
+        """One control tick: joint efforts from this tick's measurements and references.
+
+        Raises ValueError naming the measurement that is malformed or not finite, and
+        NonFiniteEffortError if the law produced a non-finite effort. The grasp distribution
+        (Eq. 9) is solved once in the object's body frame and rotated each tick while the
+        weight commutes with rotations and the measured rotation is proper to rounding
+        (grasp.BodyFrameDistribution); otherwise it is solved at the measured rotation.
+        """
         if len(inp.arms) != len(self.arms):
             raise ValueError(f"arms: expected {len(self.arms)} arm states, got {len(inp.arms)}")
         n = len(self.arms)
-        obj, des, gains = _checked_object(inp.object), inp.desired, self.object_gains
-        if not np.isfinite(inp.t):
+        position, rotation, twist, proper = _checked_object(inp.object)
+        des, gains, law = inp.desired, self.object_gains, self.law
+        t = inp.t
+        if not (math.isfinite(t) if type(t) is float else np.isfinite(t)):
             raise ValueError(f"t must be finite, got {inp.t!r}")
-        r, dist = self.distribution(obj.rotation)
+        body = self._body_frame() if proper else None
+        dist: GraspDistribution | RotatedDistribution
+        if body is None:  # W does not commute with rotations, or R is not proper: Eq. 9 at R
+            r, dist = self.distribution(rotation)
+        else:
+            dist = body.at(rotation)
+            r = dist.grasp_points
 
         # Contact force estimate (Eq. 18-21), from the wrist sensors' net wrench G F_e,meas.
         F_e_meas = np.concatenate(
@@ -224,31 +280,42 @@ class CooperativeController:
         )
         if inp.contact_wrench_exact is not None:
             as_finite_array("contact_wrench_exact", inp.contact_wrench_exact, (6,))
-        sample = ObjectSample(inp.t, obj.position, obj.rotation, obj.twist)
+        sample = ObjectSample(t, position, rotation, twist)
+        # M, F_w and F_o (Eq. 4a) once, for the estimator (if it models this object) and the law.
+        shared = self.estimator.object is self.obj
+        terms = self.obj.terms(rotation, twist[3:]) if shared or law is not Law.IMPEDANCE else None
         F_c_hat = self.estimator.estimate(
             sample,
-            dist.G @ F_e_meas,
+            dist.net_wrench(F_e_meas),
             des.accel,
             self._accel_commanded_last,
             inp.contact_wrench_exact,
+            terms if shared else None,
         )
 
         # Object level (Eq. 5, 10-12), shared by every law.
-        e = pose_error(des.position, des.rotation, obj.position, obj.rotation)
-        e_rate = des.twist - obj.twist
+        e = pose_error(des.position, des.rotation, position, rotation)
+        e_rate = des.twist - twist
         a_obj = gains.commanded_acceleration(des.accel, e, e_rate, F_c_hat)  # Eq. 19
         self._accel_commanded_last = a_obj
-        if self.law is Law.IMPEDANCE:
+        if law is Law.IMPEDANCE:
             w_req = -self.obj.gravity_wrench()
         else:
-            M = self.obj.mass_matrix(obj.rotation)
-            F_w = self.obj.nonlinear_wrench(obj.rotation, obj.twist[3:])
-            w_req = M @ a_obj + F_w - F_c_hat - self.obj.gravity_wrench()
-        F_int = None
+            assert terms is not None
+            w_req = (
+                terms.mass_matrix.dot(a_obj)
+                + terms.nonlinear_wrench
+                - F_c_hat
+                - terms.gravity_wrench
+            )
+        F_e_req = dist.required_end_effector_wrenches(w_req)  # Eq. 11
         if self.squeeze.pairs:
-            F_int = squeeze_wrenches(obj.position + r, self.squeeze.pairs, self.squeeze.forces)
-        F_e_req = dist.required_end_effector_wrenches(w_req, F_int).reshape(n, 6)
-        F_e_int = (np.zeros(6 * n) if F_int is None else dist.null_projector @ F_int).reshape(n, 6)
+            F_int = squeeze_wrenches(position + r, self.squeeze.pairs, self.squeeze.forces)
+            F_e_int = dist.internal_wrenches(F_int)
+            F_e_req = F_e_req + F_e_int
+        else:
+            F_e_int = np.zeros(6 * n)
+        F_e_req = F_e_req.reshape(n, 6)  # Eq. 12: Q_f(i)
 
         # Motion part per arm: the only place the laws differ.
         ee_error = np.zeros((n, 6))
@@ -257,37 +324,36 @@ class CooperativeController:
         efforts: list[FloatArray] = []
         raw: list[FloatArray] = []
         clipped: list[BoolArray] = []
-        compliance = self.ee_gains.m_des_inv @ F_c_hat  # Eq. 15b: the end-effector impedance's M_des
+        ee_gains = self.ee_gains
+        compliance = ee_gains.m_des_inv.dot(F_c_hat)  # Eq. 15b: the end-effector impedance's M_des
+        saturation = self._saturation
+        while len(saturation) < n:
+            saturation.append(Saturation())
         for i, (arm, grasp, state) in enumerate(zip(self.arms, self.grasps, inp.arms, strict=True)):
             try:
-                terms = arm.compute(state.q, state.qdot)
+                arm_terms = arm.compute(state.q, state.qdot)
             except ValueError as exc:
                 raise ValueError(f"arms[{i}]: {exc}") from exc
-            damping[i] = terms.damping
-            if self.law is Law.OIC:
-                w, alpha = obj.twist[3:], a_obj[3:]
-                a_ee = np.concatenate(
-                    [a_obj[:3] + cross(alpha, r[i]) + cross(w, cross(w, r[i])), alpha]
-                )
+            damping[i] = arm_terms.damping
+            if law is Law.OIC:
+                a_ee = grasp_point_acceleration(a_obj, twist[3:], r[i])
             else:
                 ee_des = grasp_point_motion(
                     des, grasp.r_com_to_grasp_body, grasp.rotation_object_to_grasp
                 )
-                ee_error[i] = pose_error(
-                    ee_des.position, ee_des.rotation, terms.position, terms.rotation
+                ee_error[i] = e_i = pose_error(
+                    ee_des.position, ee_des.rotation, arm_terms.position, arm_terms.rotation
                 )
-                ee_error_rate[i] = ee_des.twist - terms.twist
-                a_ee = self.ee_gains.commanded_acceleration(
-                    ee_des.accel, ee_error[i], ee_error_rate[i], np.zeros(6)
-                )
-                if self.law is Law.MIC:  # the object's compliant response, at the grasp point
-                    a_ee = a_ee + _transport_twist(compliance, r[i])
-            tau = arm.joint_efforts(terms, self._task_wrench(arm, terms, a_ee) + F_e_req[i])
-            if not np.all(np.isfinite(tau)):
+                ee_error_rate[i] = e_rate_i = ee_des.twist - arm_terms.twist
+                a_ee = ee_gains.commanded_acceleration(ee_des.accel, e_i, e_rate_i)
+                if law is Law.MIC:  # the object's compliant response, at the grasp point
+                    a_ee += _transport_twist(compliance, r[i])
+            tau = arm.joint_efforts(arm_terms, self._task_wrench(arm, arm_terms, a_ee) + F_e_req[i])
+            if not (sums_finite(tau) or np.all(np.isfinite(tau))):
                 raise NonFiniteEffortError(
-                    f"arm {i}: the {self.law.value} law produced a non-finite effort {tau}"
+                    f"arm {i}: the {law.value} law produced a non-finite effort {tau}"
                 )
-            tau_sat, mask = saturate(tau, arm.effort_limits)
+            tau_sat, mask = saturation[i](tau, arm.effort_limits)
             efforts.append(tau_sat)
             raw.append(tau)
             clipped.append(mask)
@@ -299,7 +365,7 @@ class CooperativeController:
             contact_wrench_estimated=F_c_hat,
             object_wrench_required=w_req,
             ee_wrench_required=F_e_req,
-            ee_wrench_internal=F_e_int,
+            ee_wrench_internal=F_e_int.reshape(n, 6),
             ee_error=ee_error,
             ee_error_rate=ee_error_rate,
             jacobian_damping=damping,
@@ -311,23 +377,53 @@ class CooperativeController:
     @staticmethod
     def _task_wrench(arm: ArmModel, terms: ArmTerms, accel_world: FloatArray) -> FloatArray:
         """Q_m = H~ x~_cmd'' + C~ in the arm's task axes, as a full 6-vector (zeros elsewhere)."""
+        if arm.all_task_axes:
+            Q_all: FloatArray = terms.task_inertia.dot(accel_world) + terms.task_bias
+            return Q_all
         Q = np.zeros(6)
         Q[arm.task_axes] = terms.task_inertia @ accel_world[arm.task_axes] + terms.task_bias
         return Q
 
 
-def _checked_object(state: ObjectState) -> ObjectState:
-    """The measured object state, checked: finite, right shapes, a proper rotation."""
+def _checked_object(state: ObjectState) -> tuple[FloatArray, FloatArray, FloatArray, bool]:
+    """The measured object state, checked: finite, right shapes, a proper rotation. Returns
+    position, rotation, twist and whether the rotation is orthonormal to within
+    ORTHONORMAL_TOLERANCE with determinant +1 (the body-frame grasp distribution needs it)."""
     position = as_finite_array("object.position", state.position, (3,))
     rotation = as_finite_array("object.rotation", state.rotation, (3, 3))
     twist = as_finite_array("object.twist", state.twist, (6,))
-    if not np.allclose(rotation @ rotation.T, np.eye(3), atol=1e-6):
+    gram = rotation.dot(rotation.T).tolist()
+    deviation = max(
+        abs(gram[0][0] - 1.0),
+        abs(gram[1][1] - 1.0),
+        abs(gram[2][2] - 1.0),
+        abs(gram[0][1]),
+        abs(gram[0][2]),
+        abs(gram[1][2]),
+        abs(gram[1][0]),
+        abs(gram[2][0]),
+        abs(gram[2][1]),
+    )
+    # Within 1e-6 everywhere passes np.allclose(R R^T, 1, atol=1e-6) (its tolerance is never
+    # tighter); otherwise it decides.
+    if not deviation <= 1e-6 and not np.allclose(rotation @ rotation.T, _EYE3, atol=1e-6):
         raise ValueError(f"object.rotation must be a rotation matrix, got {rotation.tolist()}")
-    return ObjectState(position, rotation, twist)
+    if deviation > ORTHONORMAL_TOLERANCE:
+        return position, rotation, twist, False
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = rotation.tolist()
+    det = (
+        r00 * (r11 * r22 - r12 * r21)
+        - r01 * (r10 * r22 - r12 * r20)
+        + r02 * (r10 * r21 - r11 * r20)
+    )
+    return position, rotation, twist, det > 0.0  # a reflection passes the check above
 
 
 def _transport_twist(twist_com: FloatArray, r: FloatArray) -> FloatArray:
-    """T(r) twist: a twist (or acceleration increment) at the centre of mass, at point r [m]."""
-    out = twist_com.copy()
-    out[:3] = twist_com[:3] - skew(r) @ twist_com[3:]
-    return out
+    """T(r) twist: a twist (or acceleration increment) at the centre of mass, at point r [m]:
+    (v - r x w, w), in floats."""
+    v0, v1, v2, w0, w1, w2 = twist_com.tolist()
+    r0, r1, r2 = r.tolist()
+    return np.array(
+        [v0 - (r1 * w2 - r2 * w1), v1 - (r2 * w0 - r0 * w2), v2 - (r0 * w1 - r1 * w0), w0, w1, w2]
+    )

@@ -75,7 +75,7 @@ def pose_error(
     """
     error = np.empty(6)
     error[:3] = position_des - position
-    error[3:] = pin.log3(rotation_des @ rotation.T)
+    error[3:] = pin.log3(np.dot(rotation_des, rotation.T))
     return error
 
 

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
-from mic_controller.core.spatial import cross, rotation_from_vector, rotation_vector
+from mic_controller.core.spatial import rotation_from_vector, rotation_vector
 from mic_controller.core.validation import FloatArray, as_finite_array, as_positive
 
 
@@ -209,13 +209,33 @@ def grasp_point_motion(
     w_e = w, alpha_e = alpha.
     """
     R = object_motion.rotation
-    r = R @ r_com_to_grasp_body
-    w = object_motion.twist[3:]
-    alpha = object_motion.accel[3:]
-    twist = np.empty(6)
-    twist[:3] = object_motion.twist[:3] + cross(w, r)
-    twist[3:] = w
-    accel = np.empty(6)
-    accel[:3] = object_motion.accel[:3] + cross(alpha, r) + cross(w, cross(w, r))
-    accel[3:] = alpha
-    return RigidMotion(object_motion.position + r, R @ rotation_object_to_grasp, twist, accel)
+    r = R.dot(r_com_to_grasp_body)
+    r0, r1, r2 = r.tolist()  # in floats: cheaper than a numpy call per 3-vector product
+    v0, v1, v2, w0, w1, w2 = object_motion.twist.tolist()
+    twist = np.array(
+        [v0 + (w1 * r2 - w2 * r1), v1 + (w2 * r0 - w0 * r2), v2 + (w0 * r1 - w1 * r0), w0, w1, w2]
+    )
+    accel = grasp_point_acceleration(object_motion.accel, object_motion.twist[3:], r)
+    return RigidMotion(object_motion.position + r, R.dot(rotation_object_to_grasp), twist, accel)
+
+
+def grasp_point_acceleration(
+    accel: FloatArray, angular_velocity: FloatArray, r: FloatArray
+) -> FloatArray:
+    """The acceleration (a_e, alpha_e) = (a + alpha x r + w x (w x r), alpha) of the point r [m]
+    (world, from the centre of mass) of a rigid body with acceleration ``accel`` = (a, alpha)
+    at its centre of mass and angular velocity w (Eq. 16, differentiated)."""
+    a0, a1, a2, b0, b1, b2 = accel.tolist()  # b: alpha; in floats, as above
+    w0, w1, w2 = angular_velocity.tolist()
+    r0, r1, r2 = r.tolist()
+    c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0  # w x r
+    return np.array(
+        [
+            a0 + (b1 * r2 - b2 * r1) + (w1 * c2 - w2 * c1),
+            a1 + (b2 * r0 - b0 * r2) + (w2 * c0 - w0 * c2),
+            a2 + (b0 * r1 - b1 * r0) + (w0 * c1 - w1 * c0),
+            b0,
+            b1,
+            b2,
+        ]
+    )

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
@@ -9,6 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 BoolArray = NDArray[np.bool_]
+_FLOAT64 = np.dtype(np.float64)
 
 
 def _describe(value: Any) -> str:
@@ -20,13 +22,31 @@ def _describe(value: Any) -> str:
     return text if len(text) < 200 else text[:197] + "..."
 
 
+def sums_finite(vector: FloatArray) -> bool:
+    """True when the float sum of ``vector``'s entries is finite: then every entry is. The
+    converse fails only when the sum overflows (entries near 1e308), so False means "check
+    entry by entry". Cheaper than np.isfinite for a few entries, and no floating-point
+    warning can come of it (Python floats)."""
+    return math.isfinite(sum(vector.tolist()))
+
+
 def as_finite_array(
     name: str, value: ArrayLike, shape: tuple[int, ...] | None = None
 ) -> FloatArray:
     """``value`` as a float64 array, checked to be finite and (optionally) of ``shape``.
 
     A ``-1`` in ``shape`` accepts any length along that axis.
+
+    Fast path for what the control tick passes, a float64 array of exactly ``shape``: it is
+    returned as it is (as ``np.asarray`` would) when :func:`sums_finite`.
     """
+    if (
+        type(value) is np.ndarray
+        and value.dtype is _FLOAT64
+        and value.shape == shape
+        and sums_finite(value if value.ndim == 1 else value.ravel())
+    ):
+        return value
     try:
         array = np.asarray(value, dtype=np.float64)
     except (TypeError, ValueError) as exc:

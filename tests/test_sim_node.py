@@ -346,7 +346,10 @@ def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
 def test_an_unknown_scenario_name_is_refused(procs: Processes) -> None:
     sim = start_sim(procs, "no_such_scenario")
     assert sim.wait(timeout=30) == 2
-    assert "unknown scenario 'no_such_scenario' (known: dual_arm_box, dual_arm_box_stiff, paper_1dof" in sim.stderr()
+    assert (
+        "unknown scenario 'no_such_scenario' (known: dual_arm_box, dual_arm_box_stiff, paper_1dof"
+        in sim.stderr()
+    )
 
 
 def test_sim_node_stops_cleanly_on_sigint(procs: Processes, probe: TopicProbe) -> None:

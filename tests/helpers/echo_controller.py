@@ -54,7 +54,10 @@ def main() -> int:
     node = rclpy.create_node("echo_controller")
     qos = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
     stamped = node.create_publisher(EffortCommand, topics.EFFORT_COMMAND, qos)
-    per_arm = {name: node.create_publisher(Float64MultiArray, topics.effort_commands(name), qos) for name, _ in arms}
+    per_arm = {
+        name: node.create_publisher(Float64MultiArray, topics.effort_commands(name), qos)
+        for name, _ in arms
+    }
     answered: dict[str, float] = {"ticks": 0, "paused_at": 0.0}
 
     def on_joints(msg: JointState) -> None:

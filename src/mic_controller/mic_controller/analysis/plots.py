@@ -129,7 +129,9 @@ def plot_overview(result: RunResult, path: Path) -> None:
             ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), ncol=ncol, frameon=False)
         ax.set_ylabel(label)
         ax.grid(True, alpha=0.3)
-        ax.ticklabel_format(axis="y", useOffset=False)  # a constant 10 N reads "10", not "1e-11+1e1"
+        ax.ticklabel_format(
+            axis="y", useOffset=False
+        )  # a constant 10 N reads "10", not "1e-11+1e1"
         low, high = ax.get_ylim()
         if high - low < 1e-6 * max(1.0, abs(high)):  # a constant signal: show it with some room
             ax.set_ylim(low - max(1.0, 0.1 * abs(low)), high + max(1.0, 0.1 * abs(high)))

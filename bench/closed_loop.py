@@ -1,0 +1,333 @@
+"""The loop through DDS against its floors, measured in one run on this machine.
+
+    python bench/closed_loop.py [--seconds 5] [--realtime-seconds 60] [--json out.json]
+
+1. sim_node in lockstep with a minimal command-echo peer, ticks per second, against the same
+   plant stepped alone in this process (the floor) -- both scenarios.
+2. The full three-process loop (sim_node + mic_node + mic_record through mic_run, lockstep), its
+   real-time factor, against the same scenario and controller code closed in one process.
+3. Sensor-to-command latency of that loop (from its recording) against the round trip of a bare
+   rclpy ping-pong of a /joint_states-sized message.
+4. Real-time mode: ticks late and tick jitter (from /sim/status), and the resident memory of
+   each process at the start and the end of the run.
+Figures are printed next to their floors and as ratios; nothing is asserted.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+HERE = Path(__file__).resolve().parent
+
+
+def exe(package: str, name: str) -> str:
+    from ament_index_python.packages import get_package_prefix  # noqa: PLC0415
+
+    return str(Path(get_package_prefix(package)) / "lib" / package / name)
+
+
+def plant_floor(scenario_name: str, ticks: int) -> float:
+    """Ticks per second of the plant alone, zero efforts, in this process."""
+    from mic_controller.scenario import load_scenario  # noqa: PLC0415
+    from mic_sim_bridge.plants import make_plant  # noqa: PLC0415
+
+    scenario = load_scenario(scenario_name)
+    plant = make_plant(scenario)
+    zeros = [np.zeros(len(a.joints)) for a in scenario.arms]
+    start = time.perf_counter()
+    for _ in range(ticks):
+        plant.step(zeros)
+        plant.measure()
+    elapsed = time.perf_counter() - start
+    plant.close()
+    return ticks / elapsed
+
+
+def sim_with_echo(scenario_name: str, ticks: int, domain: int) -> float:
+    """Ticks per second of sim_node in lockstep with the echo peer (from its own log timing)."""
+    from mic_controller import topics  # noqa: PLC0415
+    from mic_controller.scenario import load_scenario  # noqa: PLC0415
+
+    scenario = load_scenario(scenario_name)
+    names = ",".join(topics.joint_state_name(a.name, j) for a in scenario.arms for j in a.joints)
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "sim.log"
+        with log.open("wb") as handle:
+            sim = subprocess.Popen(
+                [
+                    exe("mic_sim_bridge", "sim_node"),
+                    "--ros-args",
+                    "-p",
+                    f"scenario:={scenario_name}",
+                    "-p",
+                    f"max_ticks:={ticks}",
+                    "-p",
+                    "status_period_ticks:=100000000",
+                ],
+                stdout=handle,
+                stderr=subprocess.STDOUT,
+                env=env,
+            )
+            echo = subprocess.Popen(
+                [sys.executable, str(HERE / "_loop_peers.py"), "echo", names], env=env
+            )
+            try:
+                rate = _rate_from_status(domain, ticks, sim)
+            finally:
+                for p in (echo, sim):
+                    p.send_signal(2)
+                for p in (echo, sim):
+                    p.wait(timeout=20)
+    return rate
+
+
+def _rate_from_status(domain: int, ticks: int, sim: subprocess.Popen[bytes]) -> float:
+    """Wall time between the sim's first tick and its last, seen through /clock."""
+    import rclpy  # noqa: PLC0415
+    from rclpy.context import Context  # noqa: PLC0415
+    from rclpy.executors import SingleThreadedExecutor  # noqa: PLC0415
+    from rclpy.qos import QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+    from rosgraph_msgs.msg import Clock  # noqa: PLC0415
+
+    os.environ["ROS_DOMAIN_ID"] = str(domain)
+    context = Context()
+    rclpy.init(context=context, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
+    node = rclpy.create_node("bench_clock", context=context)
+    executor = SingleThreadedExecutor(context=context)
+    executor.add_node(node)
+    seen: dict[str, float] = {}
+
+    def on_clock(raw: bytes) -> None:
+        import struct  # noqa: PLC0415
+
+        sec, nanosec = struct.unpack_from("<iI", raw, 4)
+        tick = round((sec * 1e9 + nanosec) / 1e6)
+        now = time.perf_counter()
+        if tick >= 100 and "first" not in seen:
+            seen["first"], seen["first_tick"] = now, tick
+        if tick >= ticks:
+            seen["last"], seen["last_tick"] = now, tick
+
+    node.create_subscription(
+        Clock,
+        "/clock",
+        on_clock,
+        QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE),
+        raw=True,
+    )
+    deadline = time.monotonic() + 300
+    while "last" not in seen and time.monotonic() < deadline and sim.poll() is None:
+        executor.spin_once(timeout_sec=0.05)
+    executor.shutdown()
+    node.destroy_node()
+    context.try_shutdown()
+    if "last" not in seen:
+        raise RuntimeError("the simulator did not finish")
+    return (seen["last_tick"] - seen["first_tick"]) / (seen["last"] - seen["first"])
+
+
+def inprocess_rtf(scenario_name: str, seconds: float) -> float:
+    from mic_controller.scenario import load_scenario  # noqa: PLC0415
+    from mic_sim_bridge import inprocess  # noqa: PLC0415
+
+    result = inprocess.run(load_scenario(scenario_name), duration=seconds)
+    return seconds / result.wall_s
+
+
+def mic_run(
+    scenario: str, seconds: float, out: Path, *extra: str
+) -> tuple[float, dict[str, Any], dict[str, list[int]]]:
+    """Run the full loop; its real-time factor, its metrics, and the RSS [kB] of each child over time."""
+    log = out.parent / f"{out.name}.mic_run.log"
+    out.parent.mkdir(parents=True, exist_ok=True)
+    cmd = [exe("mic_sim_bridge", "mic_run"), "--scenario", scenario, "--duration", str(seconds)]
+    with log.open("wb") as handle:
+        proc = subprocess.Popen(
+            [*cmd, "--out", str(out), *extra], stdout=handle, stderr=subprocess.STDOUT
+        )
+        rss: dict[str, list[int]] = {}
+        while proc.poll() is None:
+            for name, kb in _children(proc.pid):
+                rss.setdefault(name, []).append(kb)
+            time.sleep(1.0)
+    text = log.read_text(errors="replace")
+    if proc.returncode != 0:
+        raise RuntimeError(f"mic_run failed:\n{text[-3000:]}")
+    match = re.search(r"of wall time \(([\d.]+)x real time\)", text)
+    rtf = float(match.group(1)) if match else float("nan")
+    metrics_file = next(out.glob("*/metrics.json"), None)
+    metrics = json.loads(metrics_file.read_text()) if metrics_file else {}
+    return rtf, metrics, rss
+
+
+def _children(pid: int) -> list[tuple[str, int]]:
+    out = []
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            status = (entry / "status").read_text()
+            cmdline = (entry / "cmdline").read_bytes().replace(b"\0", b" ").decode(errors="replace")
+        except OSError:
+            continue
+        if f"PPid:\t{pid}\n" not in status:
+            continue
+        name = next((n for n in ("sim_node", "mic_node", "mic_record") if n in cmdline), None)
+        rss = re.search(r"VmRSS:\s+(\d+)", status)
+        if name and rss:
+            out.append((name, int(rss.group(1))))
+    return out
+
+
+def ping_pong(size: int, count: int, domain: int) -> list[int]:
+    env = {**os.environ, "ROS_DOMAIN_ID": str(domain)}
+    pong = subprocess.Popen([sys.executable, str(HERE / "_loop_peers.py"), "pong"], env=env)
+    try:
+        result = subprocess.run(
+            [sys.executable, str(HERE / "_loop_peers.py"), "ping", str(count), str(size)],
+            env=env,
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=120,
+        )
+    finally:
+        pong.send_signal(2)
+        pong.wait(timeout=20)
+    return json.loads(result.stdout.strip().splitlines()[-1])
+
+
+def joint_state_size(n_joints: int) -> int:
+    from rclpy.serialization import serialize_message  # noqa: PLC0415
+    from sensor_msgs.msg import JointState  # noqa: PLC0415
+
+    msg = JointState(
+        name=[f"left_lbr_iiwa_joint_{k}" for k in range(n_joints)],
+        position=[0.0] * n_joints,
+        velocity=[0.0] * n_joints,
+        effort=[0.0] * n_joints,
+    )
+    return len(serialize_message(msg))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument(
+        "--seconds", type=float, default=5.0, help="sim time of each lockstep measurement [s]"
+    )
+    parser.add_argument(
+        "--realtime-seconds",
+        type=float,
+        default=60.0,
+        help="length of the real-time run [s] (0: skip)",
+    )
+    parser.add_argument("--json", type=Path, default=None)
+    args = parser.parse_args()
+    domain = 231 - (os.getpid() % 8)  # outside the tests' and mic_run's ranges
+    results: dict[str, Any] = {"seconds": args.seconds}
+    print("== sim_node in lockstep with a command echo, against the plant alone (ticks/s)")
+    for scenario in ("paper_1dof", "dual_arm_box"):
+        ticks = round(args.seconds * 1000)
+        floor = plant_floor(scenario, ticks)
+        figure = sim_with_echo(scenario, ticks, domain)
+        results[f"sim_step_{scenario}"] = {
+            "ticks_per_s": figure,
+            "floor_ticks_per_s": floor,
+            "ratio": figure / floor,
+        }
+        print(
+            f"  {scenario:14s} sim_node {figure:7.0f}   plant alone {floor:7.0f}   ratio {figure / floor:.2f}"
+        )
+    print(
+        "== the full loop (sim_node + mic_node + mic_record), lockstep, against one process (real-time factor)"
+    )
+    with tempfile.TemporaryDirectory() as tmp:
+        for scenario in ("paper_1dof", "dual_arm_box"):
+            out = Path(tmp) / scenario
+            rtf, metrics, _ = mic_run(scenario, args.seconds, out)
+            floor = inprocess_rtf(scenario, args.seconds)
+            latency = metrics.get("timing", {}).get("latency_s", {})
+            results[f"loop_{scenario}"] = {
+                "rtf": rtf,
+                "floor_rtf": floor,
+                "ratio": rtf / floor,
+                "latency_median_s": latency.get("median"),
+                "latency_p99_s": latency.get("p99"),
+                "compute_median_s": metrics.get("timing", {})
+                .get("compute_time_s", {})
+                .get("median"),
+                "missed_ticks": metrics.get("timing", {}).get("missed_ticks"),
+                "messages": metrics.get("messages"),
+            }
+            print(
+                f"  {scenario:14s} loop {rtf:5.2f}x   one process {floor:5.2f}x   ratio {rtf / floor:.2f}   "
+                f"latency median {1e3 * (latency.get('median') or float('nan')):.2f} ms, p99 {1e3 * (latency.get('p99') or float('nan')):.2f} ms"
+            )
+        size = joint_state_size(14)
+        rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
+        results["ping_pong"] = {
+            "bytes": size,
+            "median_s": float(np.median(rtts)),
+            "p99_s": float(np.percentile(rtts, 99)),
+        }
+        print(
+            f"== bare rclpy ping-pong of {size} B: round trip median {1e3 * np.median(rtts):.3f} ms, p99 {1e3 * np.percentile(rtts, 99):.3f} ms"
+        )
+        for scenario in ("paper_1dof", "dual_arm_box"):
+            median = results[f"loop_{scenario}"]["latency_median_s"]
+            if median:
+                results[f"loop_{scenario}"]["latency_ratio_to_ping_pong"] = median / float(
+                    np.median(rtts)
+                )
+                print(
+                    f"  {scenario:14s} sensor-to-command median / ping-pong median = {median / np.median(rtts):.2f} (target <= 1.5)"
+                )
+        if args.realtime_seconds > 0:
+            print(f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s")
+            out = Path(tmp) / "realtime"
+            _, metrics, rss = mic_run("dual_arm_box", args.realtime_seconds, out, "--realtime")
+            timing = metrics.get("timing", {})
+            ticks = round(args.realtime_seconds * 1000)
+            late = timing.get("sim_ticks_late") or 0
+            growth = {
+                name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
+                for name, values in rss.items()
+                if values
+            }
+            results["realtime"] = {
+                "ticks": ticks,
+                "ticks_late": late,
+                "late_fraction": late / ticks,
+                "jitter_max_s": timing.get("sim_tick_jitter_max_s"),
+                "missed_ticks": timing.get("missed_ticks"),
+                "rss_growth_mb": growth,
+                "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
+            }
+            print(
+                f"  ticks late {late} of {ticks} ({100 * late / ticks:.2f} %), largest tick jitter "
+                f"{1e3 * (timing.get('sim_tick_jitter_max_s') or float('nan')):.2f} ms, missed ticks {timing.get('missed_ticks')}"
+            )
+            print(
+                "  resident memory growth [MB]: "
+                + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())
+            )
+    if args.json:
+        args.json.parent.mkdir(parents=True, exist_ok=True)
+        args.json.write_text(json.dumps(results, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

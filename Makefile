@@ -57,7 +57,7 @@ demo: setup
 	@$(ENV) python -m mic_sim_bridge.demo --out runs
 
 bench: setup
-	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make bench', 'see the performance issue'))"
+	@$(ENV) python bench/run_all.py
 
 soak: setup
 	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make soak', 'see the reliability issue'))"

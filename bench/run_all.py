@@ -1,0 +1,120 @@
+"""`make bench`: every benchmark, its JSON in bench/results/, and a Markdown summary.
+
+    python bench/run_all.py [--quick]
+
+--quick shortens the runs (a smoke test of the benchmarks, not numbers to quote).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+HERE = Path(__file__).resolve().parent
+RESULTS = HERE / "results"
+
+
+def run(script: str, out: Path, *args: str) -> dict[str, Any]:
+    print(f"\n##### {script} {' '.join(args)}", flush=True)
+    subprocess.run([sys.executable, str(HERE / script), "--json", str(out), *args], check=True)
+    data: dict[str, Any] = json.loads(out.read_text())
+    return data
+
+
+def fmt(value: Any, scale: float = 1.0, digits: int = 2) -> str:
+    if value is None:
+        return "-"
+    return f"{value * scale:.{digits}f}"
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--quick", action="store_true")
+    args = parser.parse_args()
+    RESULTS.mkdir(exist_ok=True)
+    started = time.monotonic()
+    quick = args.quick
+    step = run(
+        "controller_step.py",
+        RESULTS / "controller_step.json",
+        *(["--ticks", "500"] if quick else []),
+    )
+    analysis = run(
+        "analysis.py",
+        RESULTS / "analysis.json",
+        "--seconds",
+        "5" if quick else "60",
+        "--repeat",
+        "1" if quick else "3",
+    )
+    loop = run(
+        "closed_loop.py",
+        RESULTS / "closed_loop.json",
+        "--seconds",
+        "2" if quick else "5",
+        "--realtime-seconds",
+        "5" if quick else "60",
+    )
+    lines = [
+        "# Benchmarks (one run of `make bench` on this machine)",
+        "",
+        "Each figure is measured next to its floor in the same run; ratios are what to compare.",
+        "",
+        "| target | figure | floor | ratio | target ratio |",
+        "|---|---|---|---|---|",
+    ]
+    for row in step.get("rows", []):
+        lines.append(
+            f"| controller tick, {row['figure']['name']} | {fmt(row['figure']['median_us'], digits=1)} us | "
+            f"{fmt(row['floor']['median_us'], digits=1)} us ({row['floor']['name']}) | {fmt(row['ratio'])} | "
+            f"{row.get('target_ratio') or '-'} |"
+        )
+    for row in analysis.get("rows", []):
+        lines.append(
+            f"| analysis, {row['figure']['name']} | {fmt(1e6 / row['figure']['median_us'], digits=0)} msg/s | "
+            f"{fmt(1e6 / row['floor']['median_us'], digits=0)} msg/s ({row['floor']['name']}) | "
+            f"{fmt(row['floor']['median_us'] / row['figure']['median_us'])} (rate) | >= 0.5 |"
+        )
+    for scenario in ("paper_1dof", "dual_arm_box"):
+        s = loop.get(f"sim_step_{scenario}", {})
+        lines.append(
+            f"| sim_node lockstep + echo, {scenario} | {fmt(s.get('ticks_per_s'), digits=0)} ticks/s | "
+            f"{fmt(s.get('floor_ticks_per_s'), digits=0)} ticks/s (plant alone) | {fmt(s.get('ratio'))} | - |"
+        )
+    for scenario, target in (("paper_1dof", "RTF >= 3 (aim)"), ("dual_arm_box", "RTF >= 1, aim 2")):
+        s = loop.get(f"loop_{scenario}", {})
+        lines.append(
+            f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x | {fmt(s.get('floor_rtf'))}x (one process) | "
+            f"{fmt(s.get('ratio'))} | {target} |"
+        )
+        lines.append(
+            f"| sensor-to-command latency, {scenario} | median {fmt(s.get('latency_median_s'), 1e3)} ms, "
+            f"p99 {fmt(s.get('latency_p99_s'), 1e3)} ms | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
+            f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
+        )
+    rt = loop.get("realtime")
+    if rt:
+        lines.append(
+            f"| real-time mode, dual_arm_box | {rt['ticks_late']} of {rt['ticks']} ticks late "
+            f"({fmt(100 * rt['late_fraction'])} %), largest jitter {fmt(rt.get('jitter_max_s'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
+        )
+        lines.append(
+            "| resident memory growth over the real-time run | "
+            + ", ".join(f"{n} {g:+.1f} MB" for n, g in rt.get("rss_growth_mb", {}).items())
+            + " | - | - | < 20 MB |"
+        )
+    lines += ["", f"Total benchmark time: {time.monotonic() - started:.0f} s."]
+    summary = RESULTS / "summary.md"
+    summary.write_text("\n".join(lines) + "\n")
+    print("\n" + "\n".join(lines))
+    print(f"\nwrote {summary} and {RESULTS}/*.json")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

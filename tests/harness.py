@@ -7,7 +7,6 @@ SIGKILL) when the test finishes, pass or fail.
 from __future__ import annotations
 
 import contextlib
-import fcntl
 import os
 import signal
 import subprocess
@@ -20,6 +19,8 @@ from typing import IO, Any
 
 from ament_index_python.packages import get_package_prefix
 
+from mic_sim_bridge.mic_run import private_domain
+
 REPO = Path(__file__).resolve().parent.parent
 HELPERS = Path(__file__).resolve().parent / "helpers"
 SHM = Path("/dev/shm")
@@ -27,23 +28,9 @@ SHM = Path("/dev/shm")
 
 @contextlib.contextmanager
 def private_domain_id(first: int = 20, last: int = 100) -> Iterator[int]:
-    """Reserve a ROS_DOMAIN_ID no other test session on this machine holds (a file lock)."""
-    lock_dir = Path("/tmp/mic_suite_domains")
-    lock_dir.mkdir(exist_ok=True)
-    for domain in range(first, last):
-        handle = (lock_dir / f"{domain}.lock").open("w")
-        try:
-            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except BlockingIOError:
-            handle.close()
-            continue
-        try:
-            yield domain
-        finally:
-            fcntl.flock(handle, fcntl.LOCK_UN)
-            handle.close()
-        return
-    raise RuntimeError(f"no free ROS_DOMAIN_ID in [{first}, {last})")
+    """Reserve a ROS_DOMAIN_ID no other test session on this machine holds (mic_run's lock)."""
+    with private_domain(first, last, Path("/tmp/mic_suite_domains")) as domain:
+        yield domain
 
 
 def fastdds_shm_files() -> set[str]:

@@ -56,11 +56,15 @@ def executable(package: str, name: str) -> Path:
 
 
 @contextlib.contextmanager
-def private_domain() -> Iterator[int]:
-    """A ROS_DOMAIN_ID no other mic_run on this machine holds (a file lock), for the run's life."""
-    lock_dir = Path("/tmp/mic_run_domains")
+def private_domain(
+    first: int = DOMAIN_RANGE[0],
+    last: int = DOMAIN_RANGE[1],
+    lock_dir: Path = Path("/tmp/mic_run_domains"),
+) -> Iterator[int]:
+    """A ROS_DOMAIN_ID in [first, last) that no other holder on this machine has (a file
+    lock), for as long as the context lasts."""
     lock_dir.mkdir(exist_ok=True)
-    for domain in range(*DOMAIN_RANGE):
+    for domain in range(first, last):
         handle = (lock_dir / f"{domain}.lock").open("w")
         try:
             fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
@@ -72,7 +76,7 @@ def private_domain() -> Iterator[int]:
         finally:
             handle.close()
         return
-    raise RunError(f"no free ROS_DOMAIN_ID in {DOMAIN_RANGE}")
+    raise RunError(f"no free ROS_DOMAIN_ID in [{first}, {last})")
 
 
 @dataclass

@@ -31,7 +31,7 @@ from scipy import signal
 
 from mic_controller.core.object_dynamics import ObjectTerms, RigidObject
 from mic_controller.core.spatial import rotation_vector
-from mic_controller.core.validation import FloatArray, as_positive
+from mic_controller.core.validation import FloatArray, as_positive, parse_choice
 
 
 class EstimatorMode(StrEnum):
@@ -44,11 +44,7 @@ class EstimatorMode(StrEnum):
 
     @classmethod
     def parse(cls, name: str) -> EstimatorMode:
-        try:
-            return cls(name)
-        except ValueError:
-            choices = ", ".join(m.value for m in cls)
-            raise ValueError(f"estimator mode must be one of {choices}, got {name!r}") from None
+        return parse_choice(cls, "estimator mode", name)
 
 
 @dataclass(frozen=True)

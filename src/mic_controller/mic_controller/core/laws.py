@@ -55,7 +55,13 @@ from mic_controller.core.trajectory import (
     grasp_point_acceleration,
     grasp_point_motion,
 )
-from mic_controller.core.validation import BoolArray, FloatArray, as_finite_array, sums_finite
+from mic_controller.core.validation import (
+    BoolArray,
+    FloatArray,
+    as_finite_array,
+    parse_choice,
+    sums_finite,
+)
 
 _FLOAT64 = np.dtype(np.float64)
 _EYE3 = np.eye(3)
@@ -68,11 +74,7 @@ class Law(StrEnum):
 
     @classmethod
     def parse(cls, name: str) -> Law:
-        try:
-            return cls(name)
-        except ValueError:
-            choices = ", ".join(m.value for m in cls)
-            raise ValueError(f"law must be one of {choices}, got {name!r}") from None
+        return parse_choice(cls, "law", name)
 
 
 @dataclass(frozen=True)

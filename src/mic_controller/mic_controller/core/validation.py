@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import math
-from typing import Any
+from enum import StrEnum
+from typing import Any, TypeVar
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -102,3 +103,15 @@ def as_spd_matrix(
         kind = "positive semidefinite" if allow_semidefinite else "positive definite"
         raise ValueError(f"{name} must be {kind}, its eigenvalues are {_describe(eigenvalues)}")
     return np.ascontiguousarray(0.5 * (array + array.T))
+
+
+ChoiceT = TypeVar("ChoiceT", bound=StrEnum)
+
+
+def parse_choice(kind: type[ChoiceT], what: str, name: str) -> ChoiceT:
+    """The member of the string enum ``kind`` named ``name``; ValueError listing the choices."""
+    try:
+        return kind(name)
+    except ValueError:
+        choices = ", ".join(m.value for m in kind)
+        raise ValueError(f"{what} must be one of {choices}, got {name!r}") from None

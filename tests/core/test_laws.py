@@ -499,3 +499,15 @@ def test_an_arm_with_its_task_axes_listed_in_another_order_gets_the_same_efforts
         out_a, out_b = a.step(inp), b.step(inp)
         for x, y in zip(out_a.efforts_unsaturated, out_b.efforts_unsaturated, strict=True):
             np.testing.assert_allclose(x, y, rtol=0, atol=1e-12 * np.abs(y).max())
+
+
+def test_oic_reports_the_end_effector_errors_it_does_not_feed_back(
+    translated_world: RigidWorld,
+) -> None:
+    inp = control_input(translated_world, TRANSLATION_REFERENCE, CONTACT)
+    mic, oic = controller("mic").step(inp), controller("oic").step(inp)
+    assert np.abs(oic.diagnostics.ee_error).max() > 0.01
+    np.testing.assert_allclose(oic.diagnostics.ee_error, mic.diagnostics.ee_error, atol=1e-12)
+    np.testing.assert_allclose(
+        oic.diagnostics.ee_error_rate, mic.diagnostics.ee_error_rate, atol=1e-12
+    )

@@ -337,16 +337,18 @@ class CooperativeController:
             except ValueError as exc:
                 raise ValueError(f"arms[{i}]: {exc}") from exc
             damping[i] = arm_terms.damping
+            # The end-effector's error against its share of the desired motion (Eq. 16): fed
+            # back by MIC and the impedance baseline, only reported (diagnostics) under OIC.
+            ee_des = grasp_point_motion(
+                des, grasp.r_com_to_grasp_body, grasp.rotation_object_to_grasp
+            )
+            ee_error[i] = e_i = pose_error(
+                ee_des.position, ee_des.rotation, arm_terms.position, arm_terms.rotation
+            )
+            ee_error_rate[i] = e_rate_i = ee_des.twist - arm_terms.twist
             if law is Law.OIC:
                 a_ee = grasp_point_acceleration(a_obj, twist[3:], r[i])
             else:
-                ee_des = grasp_point_motion(
-                    des, grasp.r_com_to_grasp_body, grasp.rotation_object_to_grasp
-                )
-                ee_error[i] = e_i = pose_error(
-                    ee_des.position, ee_des.rotation, arm_terms.position, arm_terms.rotation
-                )
-                ee_error_rate[i] = e_rate_i = ee_des.twist - arm_terms.twist
                 a_ee = ee_gains.commanded_acceleration(ee_des.accel, e_i, e_rate_i)
                 if law is Law.MIC:  # the object's compliant response, at the grasp point
                     a_ee += _transport_twist(compliance, r[i])

@@ -124,3 +124,56 @@ def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
         oic["tracking"]["object_position_error_final_m"]
         > 2 * mic["tracking"]["object_position_error_final_m"]
     )
+
+
+def test_mic_run_stops_everything_on_sigint_and_keeps_the_recording(
+    procs: Processes, tmp_path: Path
+) -> None:
+    import signal  # noqa: PLC0415
+
+    proc = procs.start(
+        [MIC_RUN, "--scenario", "paper_1dof", "--law", "mic", "--out", tmp_path], name="mic_run"
+    )
+    assert proc.wait_for_output("10 %", 120.0), proc.output()
+    proc.signal(signal.SIGINT)
+    assert proc.wait(timeout=60) == 130, proc.output()
+    assert "interrupted; recording:" in proc.output()
+    mcap = tmp_path / "paper_1dof_mic" / "paper_1dof_mic.mcap"
+    report = subprocess.run(
+        [str(executable_path("mic_controller", "mic_analyze")), str(mcap), "--json"],
+        capture_output=True,
+        text=True,
+        check=False,
+        timeout=120,
+    )
+    assert report.returncode == 0, report.stderr
+    data = json.loads(report.stdout)
+    assert data["complete"], "SIGINT closes the file with its summary and index"
+    assert 0.5 < data["duration_s"] < 10.0
+
+
+def test_a_child_that_fails_stops_the_run_with_its_error(procs: Processes, tmp_path: Path) -> None:
+    from mic_controller.scenario import read_yaml  # noqa: PLC0415
+
+    data = read_yaml(
+        (Path(__file__).resolve().parent.parent / "config/scenarios/paper_1dof.yaml").read_text()
+    )
+    data["controller"]["object_gains"]["m_des"] = [
+        0.0
+    ] * 6  # the scenario allows it, mic_node does not
+    bad = tmp_path / "zero_mass.yaml"
+    import yaml  # noqa: PLC0415
+
+    bad.write_text(yaml.safe_dump(data))
+    proc = procs.start([MIC_RUN, "--scenario", bad, "--out", tmp_path / "runs"], name="mic_run")
+    assert proc.wait(timeout=120) == 1, proc.output()
+    err = proc.stderr()
+    assert "mic_node exited with status 2" in err
+    assert "m_des must be positive definite" in err
+    assert "Traceback" not in proc.output()
+
+
+def test_mic_run_refuses_a_bad_scenario_with_one_line(procs: Processes, tmp_path: Path) -> None:
+    proc = procs.start([MIC_RUN, "--scenario", "no_such_world", "--out", tmp_path], name="mic_run")
+    assert proc.wait(timeout=60) == 1
+    assert "mic_run: unknown scenario 'no_such_world'" in proc.stderr()

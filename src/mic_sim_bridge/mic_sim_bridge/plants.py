@@ -265,6 +265,7 @@ class _Arm:
     actuator: Actuator
     applied: np.ndarray
     movable: list[int]  # every non-fixed joint of the body (PyBullet's dynamics calls want all)
+    max_hold_damping: np.ndarray | None = None
 
 
 def _matrix(quat: tuple[float, ...]) -> np.ndarray:
@@ -629,7 +630,7 @@ class MultibodyPlant:
         client = self._client
         for arm in self._arms:
             _, qdot = self._joint_state(arm)
-            tau = -damping * qdot
+            tau = -np.minimum(damping, self._stable_damping(arm)) * qdot
             if mode == "gravity":
                 movable = arm.movable
                 states = pb.getJointStates(arm.body, movable, physicsClientId=client)
@@ -654,6 +655,21 @@ class MultibodyPlant:
                 tau = tau + np.asarray(g)[index] + np.asarray(J_lin)[:, index].T @ share_base
             efforts.append(tau)
         return efforts
+
+    def _stable_damping(self, arm: _Arm) -> np.ndarray:
+        """The largest joint damping [N m s/rad] an explicit damper can apply per physics step
+        without overshooting: d dt / H_ii <= 0.5 (the iiwa's wrist has H_77 ~ 1e-3 kg m^2, so
+        5 N m s/rad at 0.5 ms steps would be unstable). From the mass matrix at the start."""
+        if arm.max_hold_damping is None:
+            states = pb.getJointStates(arm.body, arm.movable, physicsClientId=self._client)
+            H = np.asarray(
+                pb.calculateMassMatrix(
+                    arm.body, [float(st[0]) for st in states], physicsClientId=self._client
+                )
+            )
+            index = [arm.movable.index(j) for j in arm.joints]
+            arm.max_hold_damping = 0.5 * np.diag(H)[index] / self.scenario.physics.physics_step_s
+        return arm.max_hold_damping
 
     @property
     def effort_limits(self) -> list[np.ndarray]:

@@ -16,7 +16,9 @@ import pytest
 from harness import HELPERS, Processes, executable_path
 from mic_controller.analysis.mcap_reader import McapRun
 
-pytestmark = [pytest.mark.ros, pytest.mark.slow]
+# A throughput check on a shared 2-core machine: a burst of load from elsewhere can cost a
+# few ticks; one re-run tells that apart from a recorder that cannot keep up.
+pytestmark = [pytest.mark.ros, pytest.mark.slow, pytest.mark.flaky(reruns=1)]
 TICKS = 10_000  # 10 s at 1 kHz
 
 

@@ -109,8 +109,13 @@ def run_paper_plant(
     contact = probe.subscribe(topics.CONTACT_WRENCH, WrenchStamped)
     sim = start_sim(procs, "paper_1dof", f"max_ticks:={ticks}", probe=probe)
     echo = procs.python(ECHO, "arm:1", "--effort", str(effort))
+    # Counting messages is not enough: tick 0 is re-published until the first command.
     done = probe.spin_until(
-        lambda: len(odom) >= ticks + 1 and len(contact) >= ticks + 1, 60.0, [sim, echo]
+        lambda: all(
+            msgs and round(stamp_s(msgs[-1]) * 1000) >= ticks for msgs in (joints, odom, contact)
+        ),
+        60.0,
+        [sim, echo],
     )
     assert done, f"got {len(odom)} of {ticks + 1} samples\n{sim.output()[-2000:]}"
     by_stamp = {round(stamp_s(m) * 1000): m for m in odom}
@@ -166,7 +171,9 @@ def test_gravity_compensation_keeps_the_dual_arm_box_still(
     joints = probe.subscribe(topics.JOINT_STATES, JointState)
     sim = start_sim(procs, "dual_arm_box_stiff", "max_ticks:=2000", probe=probe)
     echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box_stiff")
-    assert probe.spin_until(lambda: len(odom) >= 2001, 90.0, [sim, echo]), sim.output()[-2000:]
+    assert probe.spin_until(lambda: bool(odom) and stamp_s(odom[-1]) >= 2.0, 90.0, [sim, echo]), (
+        sim.output()[-2000:]
+    )
     start, end = odom[0].pose.pose.position, odom[-1].pose.pose.position
     drift = np.array([end.x - start.x, end.y - start.y, end.z - start.z])
     assert np.linalg.norm(drift) < 1e-3, f"box drifted {drift} m"

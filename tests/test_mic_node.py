@@ -265,3 +265,44 @@ def test_mic_node_stops_commanding_when_joint_states_stop_and_resumes(
         sim.publish()
     assert probe.spin_until(lambda: len(commands) >= 3, 20.0, [node])
     assert node.wait_for_output("/joint_states: samples are back: commanding again", 10.0)
+
+
+def test_an_empty_joint_state_is_refused_and_the_node_lives_on(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    empty = JointState()
+    empty.header.stamp.sec = 50
+    sim.joints.publish(empty)
+    assert node.wait_for_output("/joint_states: sample refused: no joint names", 10.0), (
+        node.output()
+    )
+    for _ in range(3):
+        sim.publish()
+    assert probe.spin_until(lambda: len(commands) >= 3, 20.0, [node])
+    assert node.returncode is None
+
+
+def test_a_refused_sample_does_not_stall_the_tick_it_belongs_to(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """Lockstep: the wrench of one tick is refused (NaN); the tick still runs -- with the law
+    replaced by gravity compensation -- instead of waiting for a sample that never comes."""
+    states = probe.subscribe(topics.MIC_STATE, MicState)
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    tick = sim.publish(skip=(topics.ft_wrench("arm"),))
+    bad = WrenchStamped()
+    bad.header.frame_id = "world"
+    sim.stamp(bad, tick)
+    bad.wrench.force.x = float("nan")
+    sim.wrench["arm"].publish(bad)
+    assert probe.spin_until(lambda: any(stamp_ms(s) == tick for s in states), 20.0, [node])
+    answer = next(s for s in states if stamp_ms(s) == tick)
+    assert answer.status & MicState.STATUS_STALE_SENSORS
+    assert all(np.isfinite(answer.effort_commanded))

@@ -73,6 +73,9 @@ class Latest:
 
     stamp_ns: int = -1
     received_wall: float = -1.0
+    refused_stamp_ns: int = (
+        -1
+    )  # the newest stamp whose sample was refused (it counts as arrived, stale)
     value: Any = None
 
 
@@ -193,6 +196,12 @@ class MicNode(Node):
             raise StartupError(
                 f"mic_node: parameter 'estimator' must be one of {', '.join(ESTIMATORS)}, got {estimator!r}"
             )
+        sensor_period_ns = round(1e9 / self.scenario.physics.control_rate_hz)
+        if self.sensor_timeout_ns < sensor_period_ns:
+            raise StartupError(
+                f"mic_node: parameter 'sensor_timeout_s' must be at least one sensor period "
+                f"({sensor_period_ns * 1e-9:g} s), got {self.sensor_timeout_ns * 1e-9:g}"
+            )
         if self.tick_source not in ("sensors", "timer"):
             raise StartupError(
                 f"mic_node: parameter 'tick_source' must be sensors or timer, got {self.tick_source!r}"
@@ -241,6 +250,7 @@ class MicNode(Node):
         self._last_tick_ns = -1
         self._warned: set[str] = set()
         self._commanding = True
+        self._law_interrupted = False
 
         self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, QOS)
         self.create_subscription(Odometry, topics.OBJECT_ODOM, self._on_odom, QOS)
@@ -355,8 +365,15 @@ class MicNode(Node):
         return SetParametersResult(successful=True)
 
     # ----------------------------------------------------------------- inputs
-    def _refuse(self, topic: str, reason: str) -> None:
+    def _refuse(self, topic: str, reason: str, msg: Any = None) -> None:
+        """Count and (once per cause) report a refused sample. Its stamp counts as arrived, so
+        that a lockstep tick does not wait for a sample that will never come: it runs with the
+        topic stale (gravity compensation)."""
         self.counters.refuse(topic)
+        if msg is not None and topic in self.latest:
+            self.latest[topic].refused_stamp_ns = _stamp_ns(msg)
+            if self.tick_source == "sensors" and topic != topics.JOINT_STATES:
+                self._maybe_tick()
         key = f"refused:{topic}:{reason.split(':', maxsplit=1)[0]}"
         if key not in self._warned:
             self._warned.add(key)
@@ -366,10 +383,15 @@ class MicNode(Node):
 
     def _on_joints(self, msg: JointState) -> None:
         names = tuple(msg.name)
+        if not names:
+            self._refuse(topics.JOINT_STATES, "no joint names", msg)
+            return
         if names != self._name_order:
             missing = [n for n in self.all_joints if n not in names]
             if missing:
-                self._refuse(topics.JOINT_STATES, f"unknown joint names: {missing[:3]} missing")
+                self._refuse(
+                    topics.JOINT_STATES, f"unknown joint names: {missing[:3]} missing", msg
+                )
                 return
             self._name_order = names
             self._index = np.array([names.index(n) for n in self.all_joints])
@@ -381,11 +403,12 @@ class MicNode(Node):
             self._refuse(
                 topics.JOINT_STATES,
                 f"wrong lengths: {len(names)} names, {position.size} positions, {velocity.size} velocities",
+                msg,
             )
             return
         q, qdot = position[self._index], velocity[self._index]
         if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-            self._refuse(topics.JOINT_STATES, "non-finite position or velocity")
+            self._refuse(topics.JOINT_STATES, "non-finite position or velocity", msg)
             return
         self._store(topics.JOINT_STATES, msg, (q, qdot))
 
@@ -396,14 +419,14 @@ class MicNode(Node):
                 np.array([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
             )
         except ValueError as exc:
-            self._refuse(topics.OBJECT_ODOM, str(exc))
+            self._refuse(topics.OBJECT_ODOM, str(exc), msg)
             return
         position = _vector3(p.position)
         body_twist = np.concatenate(
             [_vector3(msg.twist.twist.linear), _vector3(msg.twist.twist.angular)]
         )
         if not (np.all(np.isfinite(position)) and np.all(np.isfinite(body_twist))):
-            self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist")
+            self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist", msg)
             return
         # nav_msgs/Odometry: twist in child_frame_id (the object's body frame) -> world.
         twist = np.concatenate([rotation @ body_twist[:3], rotation @ body_twist[3:]])
@@ -413,12 +436,13 @@ class MicNode(Node):
         def callback(msg: WrenchStamped) -> None:
             w = np.concatenate([_vector3(msg.wrench.force), _vector3(msg.wrench.torque)])
             if not np.all(np.isfinite(w)):
-                self._refuse(topic, "non-finite wrench")
+                self._refuse(topic, "non-finite wrench", msg)
                 return
             if msg.header.frame_id not in ("", topics.WORLD_FRAME):
                 self._refuse(
                     topic,
                     f"frame_id {msg.header.frame_id!r}: wrenches must be in {topics.WORLD_FRAME!r}",
+                    msg,
                 )
                 return
             self._store(topic, msg, w)
@@ -458,8 +482,16 @@ class MicNode(Node):
         """Run a tick when every required topic holds a sample of the newest stamp."""
         stamp = self.latest[topics.JOINT_STATES].stamp_ns
         if stamp <= self._last_tick_ns:
-            return
-        if all(s.stamp_ns == stamp for s in self.latest.values()):
+            if self._last_tick_ns - stamp > 1_000_000_000:  # sensor time went back by > 1 s
+                self.get_logger().warning(
+                    f"{topics.JOINT_STATES}: sensor time went back from {self._last_tick_ns * 1e-9:.3f} s "
+                    f"to {stamp * 1e-9:.3f} s (a restarted simulator?): starting over"
+                )
+                self._last_tick_ns = -1
+                self.controller.reset()
+            else:
+                return
+        if all(stamp in (s.stamp_ns, s.refused_stamp_ns) for s in self.latest.values()):
             self._tick(stamp)
             return
         # Some topic is behind. Wait for it, unless it is too far behind: then it is stale.
@@ -492,7 +524,9 @@ class MicNode(Node):
         stale = [
             t
             for t, s in self.latest.items()
-            if s.value is None or stamp - s.stamp_ns > self.sensor_timeout_ns
+            if s.value is None
+            or stamp - s.stamp_ns > self.sensor_timeout_ns
+            or (s.refused_stamp_ns == stamp and s.stamp_ns != stamp)
         ]
         q_all, qdot_all = self.latest[topics.JOINT_STATES].value
         arms_q = self._split(q_all)
@@ -514,6 +548,9 @@ class MicNode(Node):
                 if topic.startswith("stale:"):
                     self._warned.discard(topic)
                     self.get_logger().info(f"{topic[6:]}: fresh again: the law is back in control")
+            if self._law_interrupted:  # the estimator's history spans the gap: start it afresh
+                self.controller.reset()
+                self._law_interrupted = False
             try:
                 output = self.controller.step(self._inputs(stamp, arms_q, self._split(qdot_all)))
                 efforts = output.efforts
@@ -528,6 +565,15 @@ class MicNode(Node):
                 status |= MicState.STATUS_INPUT_REJECTED
                 self.get_logger().error(f"tick refused: {exc}", throttle_duration_sec=1.0)
                 efforts = self._gravity(arms_q)
+            except Exception as exc:  # a controller must not die of one bad tick
+                status |= MicState.STATUS_INPUT_REJECTED
+                self.get_logger().error(
+                    f"tick failed ({type(exc).__name__}: {exc}): sending gravity compensation",
+                    throttle_duration_sec=1.0,
+                )
+                efforts = self._gravity(arms_q)
+        if output is None:
+            self._law_interrupted = True
         if not all(np.all(np.isfinite(e)) for e in efforts):  # the last guard before the wire
             status |= MicState.STATUS_NONFINITE_OUTPUT
             efforts = [np.zeros_like(e) for e in efforts]
@@ -542,9 +588,13 @@ class MicNode(Node):
         return out
 
     def _gravity(self, arms_q: list[np.ndarray]) -> list[np.ndarray]:
+        """Gravity compensation of each arm (the safe output), clipped; zeros if even that fails."""
         efforts = []
         for arm, q in zip(self.controller.arms, arms_q, strict=True):
-            tau = arm.gravity_torque(q)
+            try:
+                tau = arm.gravity_torque(q)
+            except ValueError:
+                tau = np.zeros(arm.nv)
             limit = arm.effort_limits
             efforts.append(np.where(limit > 0, np.clip(tau, -limit, limit), tau))
         return efforts

@@ -339,10 +339,18 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                         f"{failed.name} exited with status {failed.popen.returncode}:\n{failed.tail()}"
                     )
                 status = latest.get("status")
-                if status is None:
+                if status is None or status.tick == 0:  # not started: the start deadline holds
                     if time.monotonic() > deadline:
-                        raise RunError("the simulator published no status in time")
-                    continue
+                        what = (
+                            "published no status"
+                            if status is None
+                            else "got no command from mic_node"
+                        )
+                        raise RunError(
+                            f"the simulator {what} within --start-timeout {args.start_timeout:g} s"
+                        )
+                    if status is None:
+                        continue
                 if status.tick > 0 and sim_started is None:
                     sim_started = time.monotonic()
                 progress.show(
@@ -353,7 +361,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     break
             progress.done()
             wall = time.monotonic() - (sim_started or started)
-        except RunError:
+        except BaseException:  # any failure, ours or rclpy's: no child may be left running
             run.stop_all()
             raise
         finally:

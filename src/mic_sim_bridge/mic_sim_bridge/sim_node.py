@@ -9,8 +9,8 @@ Topics (see mic_controller.topics for the full contract):
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
 
-QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and the
-a slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile durability. /clock is reliable too, which rclpy's
+QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and a
+slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile durability. /clock is reliable too, which rclpy's
 best-effort /clock subscription accepts.
 
 Modes:
@@ -85,12 +85,15 @@ class SimNode(Node):
             "",
             ParameterDescriptor(description="damping | gravity; empty: the scenario's"),
         ).value
-        self.status_period = int(
-            self.declare_parameter(
-                "status_period_ticks",
-                100,
-                ParameterDescriptor(description="ticks between /sim/status messages"),
-            ).value
+        self.status_period = max(
+            1,
+            int(
+                self.declare_parameter(
+                    "status_period_ticks",
+                    100,
+                    ParameterDescriptor(description="ticks between /sim/status messages"),
+                ).value
+            ),
         )
         self.max_ticks = int(
             self.declare_parameter(
@@ -203,15 +206,18 @@ class SimNode(Node):
         return callback
 
     def _on_effort_command(self, msg: EffortCommand) -> None:
-        self._stamped_seen = True
         stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
         try:
+            if not msg.joint_names:
+                self.commands.rejected += 1
+                raise CommandRejected("empty", "effort command names no joints")
             warning = self.commands.take_stamped(
                 msg.joint_names, msg.effort, time.monotonic(), stamp_ns
             )
         except CommandRejected as exc:
             self._throttled_error(exc.cause, str(exc))
             return
+        self._stamped_seen = True  # a good stamped command: lockstep follows the stamps from now on
         if warning:
             self._throttled_warning("clipped", warning)
 

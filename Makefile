@@ -60,7 +60,7 @@ bench: setup
 	@$(ENV) python bench/run_all.py
 
 soak: setup
-	@$(ENV) python -c "import sys; from mic_controller.cli import not_yet_available; sys.exit(not_yet_available('make soak', 'see the reliability issue'))"
+	@$(ENV) python bench/soak.py --seconds 600 --json bench/results/soak.json
 
 lock:
 	$(PYTHON) tools/lock.py

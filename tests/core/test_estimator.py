@@ -154,7 +154,7 @@ def test_exact_mode_passes_the_given_wrench_and_needs_it() -> None:
 
 
 def test_the_low_pass_filter_smooths_noise_without_a_start_transient() -> None:
-    lp = LowPass(cutoff_hz=20.0, sample_rate_hz=1000.0, order=2, size=1)
+    lp = LowPass(cutoff_hz=20.0, sample_rate_hz=1000.0, order=2)
     rng = np.random.default_rng(0)
     out = np.array([lp(np.array([5.0 + rng.normal(0.0, 1.0)]))[0] for _ in range(2000)])
     assert abs(out[0] - 5.0) < 1.5  # starts at the first sample, not at zero

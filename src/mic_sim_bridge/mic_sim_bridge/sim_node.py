@@ -185,23 +185,28 @@ class SimNode(Node):
         )
 
     # ----------------------------------------------------------------- commands
-    def _throttled_error(self, cause: str, message: str) -> None:
+    def _throttled(self, cause: str, message: str, rejected: bool = True) -> None:
+        """Log at most once a second per cause: an error for a rejected command, else a warning."""
         now = time.monotonic()
-        if now - self._last_error_wall.get(cause, -1e9) >= 1.0:
-            self._last_error_wall[cause] = now
+        if now - self._last_error_wall.get(cause, -1e9) < 1.0:
+            return
+        self._last_error_wall[cause] = now
+        if rejected:
             self.get_logger().error(
                 f"command rejected ({cause}): {message}; holding the last good command"
             )
+        else:
+            self.get_logger().warning(message)
 
     def _arm_callback(self, arm: str) -> Any:
         def callback(msg: Float64MultiArray) -> None:
             try:
                 warning = self.commands.take_arm(arm, msg.data, time.monotonic())
             except CommandRejected as exc:
-                self._throttled_error(exc.cause, str(exc))
+                self._throttled(exc.cause, str(exc))
                 return
             if warning:
-                self._throttled_warning("clipped", warning)
+                self._throttled("clipped", warning, rejected=False)
 
         return callback
 
@@ -215,17 +220,11 @@ class SimNode(Node):
                 msg.joint_names, msg.effort, time.monotonic(), stamp_ns
             )
         except CommandRejected as exc:
-            self._throttled_error(exc.cause, str(exc))
+            self._throttled(exc.cause, str(exc))
             return
         self._stamped_seen = True  # a good stamped command: lockstep follows the stamps from now on
         if warning:
-            self._throttled_warning("clipped", warning)
-
-    def _throttled_warning(self, cause: str, message: str) -> None:
-        now = time.monotonic()
-        if now - self._last_error_wall.get(cause, -1e9) >= 1.0:
-            self._last_error_wall[cause] = now
-            self.get_logger().warning(message)
+            self._throttled("clipped", warning, rejected=False)
 
     # ----------------------------------------------------------------- sensors
     def now_ns(self) -> int:

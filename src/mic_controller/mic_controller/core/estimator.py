@@ -60,7 +60,7 @@ class ObjectSample:
 class LowPass:
     """A streaming Butterworth low-pass over a vector signal (scipy's design, second-order sections)."""
 
-    def __init__(self, cutoff_hz: float, sample_rate_hz: float, order: int, size: int) -> None:
+    def __init__(self, cutoff_hz: float, sample_rate_hz: float, order: int) -> None:
         as_positive("filter cutoff_hz", cutoff_hz)
         as_positive("filter sample_rate_hz", sample_rate_hz)
         if cutoff_hz >= 0.5 * sample_rate_hz:
@@ -72,7 +72,6 @@ class LowPass:
         self._sos = signal.butter(order, cutoff_hz, fs=sample_rate_hz, output="sos")
         self._zi_unit = signal.sosfilt_zi(self._sos)  # steady state for a unit step
         self._zi: FloatArray | None = None
-        self._size = size
 
     def __call__(self, x: FloatArray) -> FloatArray:
         if self._zi is None:  # start in steady state at the first sample: no start-up transient
@@ -102,7 +101,7 @@ class ContactEstimator:
         self._filter = (
             None
             if filter_cutoff_hz is None or self.mode is EstimatorMode.EXACT
-            else LowPass(filter_cutoff_hz, sample_rate_hz, filter_order, 6)
+            else LowPass(filter_cutoff_hz, sample_rate_hz, filter_order)
         )
         self.last_acceleration = np.zeros(6)
 

@@ -71,14 +71,23 @@ class _Segment:
     def between(
         cls,
         start_position: ArrayLike,
-        start_rotation: ArrayLike,
+        start_rotation: ArrayLike | None,
         goal_position: ArrayLike,
-        goal_rotation: ArrayLike,
+        goal_rotation: ArrayLike | None,
     ) -> _Segment:
+        """The straight line and fixed-axis rotation from start to goal (no rotation: identity)."""
         p0 = as_finite_array("start_position", start_position, (3,))
-        R0 = as_finite_array("start_rotation", start_rotation, (3, 3))
+        R0 = (
+            np.eye(3)
+            if start_rotation is None
+            else as_finite_array("start_rotation", start_rotation, (3, 3))
+        )
         p1 = as_finite_array("goal_position", goal_position, (3,))
-        R1 = as_finite_array("goal_rotation", goal_rotation, (3, 3))
+        R1 = (
+            np.eye(3)
+            if goal_rotation is None
+            else as_finite_array("goal_rotation", goal_rotation, (3, 3))
+        )
         return cls(p0, R0, p1 - p0, rotation_vector(R1 @ R0.T))
 
     def at(self, s: float, ds: float, dds: float) -> RigidMotion:
@@ -123,12 +132,8 @@ class ExponentialApproach:
         goal_rotation: ArrayLike | None = None,
         t0: float = 0.0,
     ) -> None:
-        eye = np.eye(3)
         self._segment = _Segment.between(
-            start_position,
-            eye if start_rotation is None else start_rotation,
-            goal_position,
-            eye if goal_rotation is None else goal_rotation,
+            start_position, start_rotation, goal_position, goal_rotation
         )
         self._tau = as_positive("time_constant", time_constant)
         self._t0 = float(t0)
@@ -156,12 +161,8 @@ class MinimumJerk:
         goal_rotation: ArrayLike | None = None,
         t0: float = 0.0,
     ) -> None:
-        eye = np.eye(3)
         self._segment = _Segment.between(
-            start_position,
-            eye if start_rotation is None else start_rotation,
-            goal_position,
-            eye if goal_rotation is None else goal_rotation,
+            start_position, start_rotation, goal_position, goal_rotation
         )
         self._duration = as_positive("duration", duration)
         self._t0 = float(t0)

@@ -306,3 +306,17 @@ def test_a_refused_sample_does_not_stall_the_tick_it_belongs_to(
     answer = next(s for s in states if stamp_ms(s) == tick)
     assert answer.status & MicState.STATUS_STALE_SENSORS
     assert all(np.isfinite(answer.effort_commanded))
+
+
+def test_a_republished_tick_is_answered_again(procs: Processes, probe: TopicProbe) -> None:
+    """Lockstep start-up: the bridge re-sends tick 0 until a command arrives; an answer lost while
+    the command topic was still being matched must not stall the run."""
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    tick = sim.publish()
+    assert probe.spin_until(lambda: any(stamp_ms(c) == tick for c in commands), 20.0, [node])
+    sim.tick = tick
+    sim.publish(skip=(topics.OBJECT_ODOM, topics.ft_wrench("arm"), topics.CONTACT_WRENCH))
+    assert probe.spin_until(lambda: sum(stamp_ms(c) == tick for c in commands) >= 2, 20.0, [node])

@@ -471,6 +471,11 @@ class MicNode(Node):
 
     def _store(self, topic: str, msg: Any, value: Any) -> None:
         latest = self.latest[topic]
+        if topic == topics.JOINT_STATES and _stamp_ns(msg) == self._last_tick_ns:
+            # The bridge re-publishes a tick it got no answer for (the answer can be lost while
+            # the command topic is still being matched at start-up): answer it again, unchanged.
+            self.pub_cmd.publish(self._cmd_msg)
+            return
         latest.stamp_ns = _stamp_ns(msg)
         latest.received_wall = time.monotonic()
         latest.value = value

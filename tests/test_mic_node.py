@@ -93,10 +93,15 @@ def stamp_ms(msg: Any) -> int:
 
 
 def connect(probe: TopicProbe, sim: FakeSim, node: Proc, commands: list[Any]) -> None:
-    """Publish samples until mic_node answers one (discovery), then forget what came so far."""
+    """Publish samples until mic_node answers one (discovery), then forget what came so far
+    (after the answers still in flight to the samples published meanwhile)."""
     assert probe.spin_until(
         lambda: (sim.publish(), probe.spin_until(lambda: bool(commands), 0.2))[1], 60.0, [node]
     ), node.output()
+    last = -1
+    while len(commands) != last:
+        last = len(commands)
+        probe.spin_until(lambda: len(commands) > last, 0.3)
     commands.clear()
 
 

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -40,6 +41,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -55,8 +57,10 @@ from mic_controller.core.laws import (
 )
 from mic_controller.core.spatial import quaternion_from_rotation, rotation_from_quaternion
 from mic_controller.core.trajectory import RigidMotion, Trajectory
+from mic_controller.core.validation import sums_finite
 from mic_controller.ros_runtime import StartupError, run_node
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
+from mic_controller.wire import WireImage
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -90,26 +94,19 @@ class Counters:
         self.refused[topic] = self.refused.get(topic, 0) + 1
 
 
+def _all_finite(v: np.ndarray) -> bool:
+    return sums_finite(v) or bool(np.all(np.isfinite(v)))  # the sum overflows near 1e308
+
+
+_POSE_FIELDS = [f"position.{a}" for a in "xyz"] + [f"orientation.{a}" for a in "xyzw"]
+_TWIST_FIELDS = [f"{p}.{a}" for p in ("linear", "angular") for a in "xyz"]
+
+
 def _vector3(v: Any) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=np.float64)
 
 
 _ZERO6 = np.zeros(6)
-
-
-def _set3(target: Any, values: np.ndarray) -> None:
-    target.x, target.y, target.z = values.tolist()
-
-
-def _set_wrench(target: Wrench, w: np.ndarray) -> None:
-    _set3(target.force, w[:3])
-    _set3(target.torque, w[3:])
-
-
-def _set_pose(target: Any, position: np.ndarray, rotation: np.ndarray) -> None:
-    _set3(target.position, position)
-    o = target.orientation
-    o.x, o.y, o.z, o.w = quaternion_from_rotation(rotation).tolist()
 
 
 class ReferenceHold:
@@ -252,22 +249,28 @@ class MicNode(Node):
         self._commanding = True
         self._law_interrupted = False
 
-        self.create_subscription(JointState, topics.JOINT_STATES, self._on_joints, QOS)
-        self.create_subscription(Odometry, topics.OBJECT_ODOM, self._on_odom, QOS)
-        for arm in self.arm_names:
-            self.create_subscription(
-                WrenchStamped,
-                topics.ft_wrench(arm),
-                self._wrench_callback(topics.ft_wrench(arm)),
-                QOS,
-            )
+        # The per-tick inputs on raw subscriptions, read in place (see _raw_input).
+        self.create_subscription(
+            JointState,
+            topics.JOINT_STATES,
+            self._raw_input(
+                topics.JOINT_STATES, JointState, self._on_joints, self._on_joints_image
+            ),
+            QOS,
+            raw=True,
+        )
+        self.create_subscription(
+            Odometry,
+            topics.OBJECT_ODOM,
+            self._raw_input(topics.OBJECT_ODOM, Odometry, self._on_odom, self._on_odom_image),
+            QOS,
+            raw=True,
+        )
+        wrench_topics = [topics.ft_wrench(arm) for arm in self.arm_names]
         if self.needs_contact:
-            self.create_subscription(
-                WrenchStamped,
-                topics.CONTACT_WRENCH,
-                self._wrench_callback(topics.CONTACT_WRENCH),
-                QOS,
-            )
+            wrench_topics.append(topics.CONTACT_WRENCH)
+        for topic in wrench_topics:
+            self.create_subscription(WrenchStamped, topic, self._wrench_input(topic), QOS, raw=True)
         self.create_subscription(ObjectReference, topics.OBJECT_REFERENCE, self._on_reference, QOS)
         self.pub_arm = [
             self.create_publisher(Float64MultiArray, topics.effort_commands(a), QOS)
@@ -276,9 +279,12 @@ class MicNode(Node):
         self.pub_cmd = self.create_publisher(EffortCommand, topics.EFFORT_COMMAND, QOS)
         self.pub_state = self.create_publisher(MicState, topics.MIC_STATE, QOS)
         self._desired: RigidMotion | None = None
-        self._arm_msgs = [Float64MultiArray() for _ in self.arm_names]
-        self._cmd_msg = EffortCommand(joint_names=self.all_joints)
-        self._state_msg = self._make_state_message()
+        self._arm_images = [
+            WireImage(Float64MultiArray(data=[0.0] * len(j))) for j in self.arm_joints
+        ]
+        self._cmd = _CommandImage(self.all_joints)
+        self._cmd_bytes = self._cmd.image.tobytes()
+        self._state = _StateImage(self._make_state_message())
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if self.tick_source == "timer":
             self.create_timer(1.0 / rate, self._on_timer)
@@ -365,13 +371,13 @@ class MicNode(Node):
         return SetParametersResult(successful=True)
 
     # ----------------------------------------------------------------- inputs
-    def _refuse(self, topic: str, reason: str, msg: Any = None) -> None:
+    def _refuse(self, topic: str, reason: str, stamp_ns: int | None = None) -> None:
         """Count and (once per cause) report a refused sample. Its stamp counts as arrived, so
         that a lockstep tick does not wait for a sample that will never come: it runs with the
         topic stale (gravity compensation)."""
         self.counters.refuse(topic)
-        if msg is not None and topic in self.latest:
-            self.latest[topic].refused_stamp_ns = _stamp_ns(msg)
+        if stamp_ns is not None and topic in self.latest:
+            self.latest[topic].refused_stamp_ns = stamp_ns
             if self.tick_source == "sensors" and topic != topics.JOINT_STATES:
                 self._maybe_tick()
         key = f"refused:{topic}:{reason.split(':', maxsplit=1)[0]}"
@@ -381,18 +387,47 @@ class MicNode(Node):
                 f"{topic}: sample refused: {reason} (counted; further ones silently)"
             )
 
-    def _on_joints(self, msg: JointState) -> None:
+    def _raw_input(
+        self,
+        topic: str,
+        msg_type: type,
+        on_message: Callable[[Any], bool],
+        on_image: Callable[[WireImage], None],
+    ) -> Callable[[bytes], None]:
+        """A raw-subscription callback. A sample with the byte layout of the last accepted one
+        (same names, frame ids, lengths) is read in place (:class:`WireImage`); anything else is
+        deserialized and goes through every structural check (``on_message``, True when it
+        accepted the sample: its layout becomes the fast one). Values are checked either way."""
+        image: WireImage | None = None
+
+        def callback(data: bytes) -> None:
+            nonlocal image
+            if image is not None and image.load(data):
+                on_image(image)
+                return
+            try:
+                msg = deserialize_message(data, msg_type)
+            except Exception as exc:  # a publisher of another type on this name
+                self._refuse(topic, f"undecodable sample ({type(exc).__name__})")
+                return
+            if on_message(msg):
+                image = WireImage(msg)
+
+        return callback
+
+    def _on_joints(self, msg: JointState) -> bool:
+        stamp = _stamp_ns(msg)
         names = tuple(msg.name)
         if not names:
-            self._refuse(topics.JOINT_STATES, "no joint names", msg)
-            return
+            self._refuse(topics.JOINT_STATES, "no joint names", stamp)
+            return False
         if names != self._name_order:
             missing = [n for n in self.all_joints if n not in names]
             if missing:
                 self._refuse(
-                    topics.JOINT_STATES, f"unknown joint names: {missing[:3]} missing", msg
+                    topics.JOINT_STATES, f"unknown joint names: {missing[:3]} missing", stamp
                 )
-                return
+                return False
             self._name_order = names
             self._index = np.array([names.index(n) for n in self.all_joints])
         position, velocity = (
@@ -403,51 +438,91 @@ class MicNode(Node):
             self._refuse(
                 topics.JOINT_STATES,
                 f"wrong lengths: {len(names)} names, {position.size} positions, {velocity.size} velocities",
-                msg,
+                stamp,
             )
-            return
-        q, qdot = position[self._index], velocity[self._index]
-        if not (np.all(np.isfinite(q)) and np.all(np.isfinite(qdot))):
-            self._refuse(topics.JOINT_STATES, "non-finite position or velocity", msg)
-            return
-        self._store(topics.JOINT_STATES, msg, (q, qdot))
+            return False
+        return self._take_joints(stamp, position, velocity)
 
-    def _on_odom(self, msg: Odometry) -> None:
-        p = msg.pose.pose
-        try:
-            rotation = rotation_from_quaternion(
-                np.array([p.orientation.x, p.orientation.y, p.orientation.z, p.orientation.w])
-            )
-        except ValueError as exc:
-            self._refuse(topics.OBJECT_ODOM, str(exc), msg)
-            return
-        position = _vector3(p.position)
-        body_twist = np.concatenate(
-            [_vector3(msg.twist.twist.linear), _vector3(msg.twist.twist.angular)]
+    def _on_joints_image(self, image: WireImage) -> None:
+        # The layout of the last accepted sample: the names and lengths are those checked then.
+        self._take_joints(image.stamp().get_ns(), image.field("position"), image.field("velocity"))
+
+    def _take_joints(self, stamp: int, position: np.ndarray, velocity: np.ndarray) -> bool:
+        q, qdot = position[self._index], velocity[self._index]  # copies, in controller order
+        if not (_all_finite(q) and _all_finite(qdot)):
+            self._refuse(topics.JOINT_STATES, "non-finite position or velocity", stamp)
+            return False
+        self._store(topics.JOINT_STATES, stamp, (q, qdot))
+        return True
+
+    def _on_odom(self, msg: Odometry) -> bool:
+        p, t = msg.pose.pose, msg.twist.twist
+        values = np.array(
+            [
+                p.position.x,
+                p.position.y,
+                p.position.z,
+                p.orientation.x,
+                p.orientation.y,
+                p.orientation.z,
+                p.orientation.w,
+                t.linear.x,
+                t.linear.y,
+                t.linear.z,
+                t.angular.x,
+                t.angular.y,
+                t.angular.z,
+            ],
+            dtype=np.float64,
         )
-        if not (np.all(np.isfinite(position)) and np.all(np.isfinite(body_twist))):
-            self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist", msg)
-            return
+        return self._take_odom(_stamp_ns(msg), values[:7], values[7:])
+
+    def _on_odom_image(self, image: WireImage) -> None:
+        self._take_odom(
+            image.stamp().get_ns(),
+            image.block([f"pose.pose.{f}" for f in _POSE_FIELDS]),
+            image.block([f"twist.twist.{f}" for f in _TWIST_FIELDS]),
+        )
+
+    def _take_odom(self, stamp: int, pose: np.ndarray, body_twist: np.ndarray) -> bool:
+        """pose: position (3) and quaternion x, y, z, w (4); body_twist: linear, angular (6)."""
+        try:
+            rotation = rotation_from_quaternion(pose[3:])
+        except ValueError as exc:
+            self._refuse(topics.OBJECT_ODOM, str(exc), stamp)
+            return False
+        if not (_all_finite(pose) and _all_finite(body_twist)):
+            self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist", stamp)
+            return False
         # nav_msgs/Odometry: twist in child_frame_id (the object's body frame) -> world.
         twist = np.concatenate([rotation @ body_twist[:3], rotation @ body_twist[3:]])
-        self._store(topics.OBJECT_ODOM, msg, ObjectState(position, rotation, twist))
+        self._store(topics.OBJECT_ODOM, stamp, ObjectState(pose[:3].copy(), rotation, twist))
+        return True
 
-    def _wrench_callback(self, topic: str) -> Any:
-        def callback(msg: WrenchStamped) -> None:
-            w = np.concatenate([_vector3(msg.wrench.force), _vector3(msg.wrench.torque)])
-            if not np.all(np.isfinite(w)):
-                self._refuse(topic, "non-finite wrench", msg)
-                return
+    def _wrench_input(self, topic: str) -> Callable[[bytes], None]:
+        def on_message(msg: WrenchStamped) -> bool:
             if msg.header.frame_id not in ("", topics.WORLD_FRAME):
                 self._refuse(
                     topic,
                     f"frame_id {msg.header.frame_id!r}: wrenches must be in {topics.WORLD_FRAME!r}",
-                    msg,
+                    _stamp_ns(msg),
                 )
-                return
-            self._store(topic, msg, w)
+                return False
+            f, m = msg.wrench.force, msg.wrench.torque
+            w = np.array([f.x, f.y, f.z, m.x, m.y, m.z], dtype=np.float64)
+            return take(_stamp_ns(msg), w)
 
-        return callback
+        def on_image(image: WireImage) -> None:
+            take(image.stamp().get_ns(), image.wrench("wrench").copy())
+
+        def take(stamp: int, w: np.ndarray) -> bool:
+            if not _all_finite(w):
+                self._refuse(topic, "non-finite wrench", stamp)
+                return False
+            self._store(topic, stamp, w)
+            return True
+
+        return self._raw_input(topic, WrenchStamped, on_message, on_image)
 
     def _on_reference(self, msg: ObjectReference) -> None:
         p = msg.pose
@@ -469,14 +544,14 @@ class MicNode(Node):
             f"object reference replaced from {topics.OBJECT_REFERENCE}: position {position.round(4).tolist()}"
         )
 
-    def _store(self, topic: str, msg: Any, value: Any) -> None:
+    def _store(self, topic: str, stamp_ns: int, value: Any) -> None:
         latest = self.latest[topic]
-        if topic == topics.JOINT_STATES and _stamp_ns(msg) == self._last_tick_ns:
+        if topic == topics.JOINT_STATES and stamp_ns == self._last_tick_ns:
             # The bridge re-publishes a tick it got no answer for (the answer can be lost while
             # the command topic is still being matched at start-up): answer it again, unchanged.
-            self.pub_cmd.publish(self._cmd_msg)
+            self.pub_cmd.publish(self._cmd_bytes)
             return
-        latest.stamp_ns = _stamp_ns(msg)
+        latest.stamp_ns = stamp_ns
         latest.received_wall = time.monotonic()
         latest.value = value
         if self.tick_source == "sensors":
@@ -625,19 +700,20 @@ class MicNode(Node):
         status: int,
         compute_s: float,
     ) -> None:
-        """Fill the preallocated messages in place and publish them (no per-tick construction:
-        building a MicState from scratch costs ~0.4 ms in Python)."""
-        sec, nanosec = divmod(stamp, 1_000_000_000)
+        """Write the tick into the serialized messages and publish their bytes (no message is
+        built or converted per tick: see :mod:`mic_controller.wire`)."""
         if self.publish_per_arm:
-            for pub, msg, e in zip(self.pub_arm, self._arm_msgs, efforts, strict=True):
-                msg.data = e.tolist()
-                pub.publish(msg)
-        cmd = self._cmd_msg
-        cmd.header.stamp.sec, cmd.header.stamp.nanosec = int(sec), int(nanosec)
-        cmd.effort = np.concatenate(efforts).tolist()
-        self.pub_cmd.publish(cmd)
-        self._fill_state(cmd, output, status, compute_s)
-        self.pub_state.publish(self._state_msg)
+            for pub, image, e in zip(self.pub_arm, self._arm_images, efforts, strict=True):
+                image.field("data")[:] = e
+                pub.publish(image.tobytes())
+        effort = np.concatenate(efforts)
+        cmd = self._cmd
+        cmd.stamp.set_ns(stamp)
+        cmd.effort[:] = effort
+        self._cmd_bytes = cmd.image.tobytes()
+        self.pub_cmd.publish(self._cmd_bytes)
+        self._fill_state(stamp, effort, output, status, compute_s)
+        self.pub_state.publish(self._state.image.tobytes())
 
     def _make_state_message(self) -> MicState:
         msg = MicState()
@@ -651,40 +727,42 @@ class MicNode(Node):
         msg.ee_wrench_measured = [Wrench() for _ in range(n)]
         msg.ee_position_error = [Vector3() for _ in range(n)]
         msg.ee_orientation_error = [Vector3() for _ in range(n)]
+        msg.jacobian_damping = [0.0] * n
+        msg.effort_commanded = [0.0] * len(self.all_joints)
+        msg.effort_unsaturated = [0.0] * len(self.all_joints)
+        msg.effort_saturated = [False] * len(self.all_joints)
         return msg
 
     def _fill_state(
-        self, cmd: EffortCommand, output: ControlOutput | None, status: int, compute_s: float
+        self,
+        stamp: int,
+        effort: np.ndarray,
+        output: ControlOutput | None,
+        status: int,
+        compute_s: float,
     ) -> None:
-        msg = self._state_msg
-        msg.header.stamp = cmd.header.stamp
-        msg.tick = self.counters.ticks
-        msg.effort_commanded = cmd.effort
-        msg.compute_time_s = compute_s
+        v = self._state
+        v.stamp.set_ns(stamp)
+        v.tick[0] = self.counters.ticks
+        v.effort_commanded[:] = effort
+        v.compute_time_s[0] = compute_s
         obj = self.latest[topics.OBJECT_ODOM].value
         if obj is not None:
-            _set_pose(msg.object_pose, obj.position, obj.rotation)
+            v.object_pose[:3] = obj.position
+            v.object_pose[3:] = quaternion_from_rotation(obj.rotation)
         desired = self._desired
         if desired is not None:
-            _set_pose(msg.object_pose_desired, desired.position, desired.rotation)
-        n = len(self.arm_names)
+            v.object_pose_desired[:3] = desired.position
+            v.object_pose_desired[3:] = quaternion_from_rotation(desired.rotation)
         for i, name in enumerate(self.arm_names):
             measured = self.latest[topics.ft_wrench(name)].value
-            _set_wrench(msg.ee_wrench_measured[i], measured if measured is not None else _ZERO6)
+            v.ee_wrench_measured[i][:] = measured if measured is not None else _ZERO6
         if output is None:  # safe output: no law ran, its diagnostics are zero
-            msg.effort_unsaturated = cmd.effort
-            msg.effort_saturated = [False] * len(cmd.effort)
-            msg.status = status
-            for field_name in ("object_position_error", "object_orientation_error"):
-                _set3(getattr(msg, field_name), _ZERO6[:3])
-            _set_wrench(msg.contact_wrench_estimated, _ZERO6)
-            _set_wrench(msg.object_wrench_required, _ZERO6)
-            msg.jacobian_damping = [0.0] * n
-            for i in range(n):
-                _set_wrench(msg.ee_wrench_required[i], _ZERO6)
-                _set_wrench(msg.ee_wrench_internal[i], _ZERO6)
-                _set3(msg.ee_position_error[i], _ZERO6[:3])
-                _set3(msg.ee_orientation_error[i], _ZERO6[:3])
+            v.status[0] = status
+            v.effort_unsaturated[:] = effort
+            v.effort_saturated[:] = False
+            for view in v.law_diagnostics:
+                view[:] = 0.0
             return
         d = output.diagnostics
         if output.any_saturated:
@@ -693,23 +771,77 @@ class MicNode(Node):
             status |= MicState.STATUS_GRASP_REGULARIZED
         if d.jacobian_damped:
             status |= MicState.STATUS_JACOBIAN_DAMPED
-        msg.status = status
-        msg.effort_unsaturated = np.concatenate(output.efforts_unsaturated).tolist()
-        msg.effort_saturated = np.concatenate(output.saturated).tolist()
-        _set3(msg.object_position_error, d.object_error[:3])
-        _set3(msg.object_orientation_error, d.object_error[3:])
-        _set3(msg.object_twist_error.linear, d.object_error_rate[:3])
-        _set3(msg.object_twist_error.angular, d.object_error_rate[3:])
-        _set_wrench(msg.contact_wrench_estimated, d.contact_wrench_estimated)
-        _set_wrench(msg.object_wrench_required, d.object_wrench_required)
-        msg.grasp_condition_number = float(d.grasp_condition_number)
-        msg.grasp_regularization = float(d.grasp_regularization)
-        msg.jacobian_damping = d.jacobian_damping.tolist()
-        for i in range(n):
-            _set_wrench(msg.ee_wrench_required[i], d.ee_wrench_required[i])
-            _set_wrench(msg.ee_wrench_internal[i], d.ee_wrench_internal[i])
-            _set3(msg.ee_position_error[i], d.ee_error[i, :3])
-            _set3(msg.ee_orientation_error[i], d.ee_error[i, 3:])
+        v.status[0] = status
+        v.effort_unsaturated[:] = np.concatenate(output.efforts_unsaturated)
+        v.effort_saturated[:] = np.concatenate(output.saturated)
+        v.object_error[:] = d.object_error
+        v.object_error_rate[:] = d.object_error_rate
+        v.contact_wrench_estimated[:] = d.contact_wrench_estimated
+        v.object_wrench_required[:] = d.object_wrench_required
+        v.grasp_condition_number[0] = d.grasp_condition_number
+        v.grasp_regularization[0] = d.grasp_regularization
+        v.jacobian_damping[:] = d.jacobian_damping
+        for i in range(len(self.arm_names)):
+            v.ee_wrench_required[i][:] = d.ee_wrench_required[i]
+            v.ee_wrench_internal[i][:] = d.ee_wrench_internal[i]
+            v.ee_position_error[i][:] = d.ee_error[i, :3]
+            v.ee_orientation_error[i][:] = d.ee_error[i, 3:]
+
+
+class _CommandImage:
+    """/mic/effort_command, serialized, with its stamp and efforts as views."""
+
+    def __init__(self, joint_names: list[str]) -> None:
+        self.image = WireImage(
+            EffortCommand(joint_names=joint_names, effort=[0.0] * len(joint_names))
+        )
+        self.stamp = self.image.stamp()
+        self.effort = self.image.field("effort")
+
+
+class _StateImage:
+    """/mic/state, serialized, with a view for every field a tick writes."""
+
+    def __init__(self, prototype: MicState) -> None:
+        im = self.image = WireImage(prototype)
+        n = len(prototype.arm_names)
+        self.stamp = im.stamp()
+        self.tick = im.field("tick")
+        self.status = im.field("status")
+        self.compute_time_s = im.field("compute_time_s")
+        self.grasp_condition_number = im.field("grasp_condition_number")
+        self.grasp_regularization = im.field("grasp_regularization")
+        self.jacobian_damping = im.field("jacobian_damping")
+        self.effort_commanded = im.field("effort_commanded")
+        self.effort_unsaturated = im.field("effort_unsaturated")
+        self.effort_saturated = im.field("effort_saturated")
+        self.object_pose = im.block([f"object_pose.{f}" for f in _POSE_FIELDS])
+        self.object_pose_desired = im.block([f"object_pose_desired.{f}" for f in _POSE_FIELDS])
+        # e (position, rotation vector) and e' (linear, angular): 6 back-to-back doubles each.
+        self.object_error = im.block(
+            [f"object_position_error.{a}" for a in "xyz"]
+            + [f"object_orientation_error.{a}" for a in "xyz"]
+        )
+        self.object_error_rate = im.block([f"object_twist_error.{f}" for f in _TWIST_FIELDS])
+        self.contact_wrench_estimated = im.wrench("contact_wrench_estimated")
+        self.object_wrench_required = im.wrench("object_wrench_required")
+        self.ee_wrench_required = [im.wrench(f"ee_wrench_required[{i}]") for i in range(n)]
+        self.ee_wrench_internal = [im.wrench(f"ee_wrench_internal[{i}]") for i in range(n)]
+        self.ee_wrench_measured = [im.wrench(f"ee_wrench_measured[{i}]") for i in range(n)]
+        self.ee_position_error = [im.vector3(f"ee_position_error[{i}]") for i in range(n)]
+        self.ee_orientation_error = [im.vector3(f"ee_orientation_error[{i}]") for i in range(n)]
+        # What a tick without the law (safe output) zeroes.
+        self.law_diagnostics = [
+            self.object_error,
+            self.object_error_rate,
+            self.contact_wrench_estimated,
+            self.object_wrench_required,
+            self.jacobian_damping,
+            *self.ee_wrench_required,
+            *self.ee_wrench_internal,
+            *self.ee_position_error,
+            *self.ee_orientation_error,
+        ]
 
 
 def main(args: list[str] | None = None) -> int:

@@ -40,14 +40,16 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
-from std_msgs.msg import Float64MultiArray
+from std_msgs.msg import Float64MultiArray, Header
 
 from mic_controller import topics
 from mic_controller.core.spatial import quaternion_from_rotation
 from mic_controller.ros_runtime import StartupError, init_ros, make_executor, shutdown
 from mic_controller.scenario import Scenario, ScenarioError, load_scenario
+from mic_controller.wire import WireImage
 from mic_msgs.msg import EffortCommand, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
@@ -168,11 +170,23 @@ class SimNode(Node):
                 self._arm_callback(arm.name),
                 QOS,
             )
-        self.create_subscription(EffortCommand, topics.EFFORT_COMMAND, self._on_effort_command, QOS)
+        self.create_subscription(
+            EffortCommand, topics.EFFORT_COMMAND, self._on_effort_command_bytes, QOS, raw=True
+        )
 
         self._last_error_wall: dict[str, float] = {}
         self._sensor_tick = -1
-        self._sensor_messages: list[tuple[Any, Any]] = []
+        self._sensors = SensorImages(self.joint_names, len(self.scenario.arms))
+        self._sensor_publishers = [
+            self.pub_clock,
+            self.pub_joints,
+            *self.pub_wrench,
+            self.pub_odom,
+            self.pub_contact,
+        ]
+        self._sensor_bytes: list[bytes] = []
+        self._command_image: WireImage | None = None  # the layout of the last good command
+        self._command_names: list[str] = []
         self._stamped_seen = False
         self._published_wall = 0.0
         self._periods: list[float] = []
@@ -210,21 +224,40 @@ class SimNode(Node):
 
         return callback
 
-    def _on_effort_command(self, msg: EffortCommand) -> None:
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
-        try:
-            if not msg.joint_names:
-                self.commands.rejected += 1
-                raise CommandRejected("empty", "effort command names no joints")
-            warning = self.commands.take_stamped(
-                msg.joint_names, msg.effort, time.monotonic(), stamp_ns
+    def _on_effort_command_bytes(self, data: bytes) -> None:
+        """Raw subscription: a command with the joint names (and count) of the last accepted
+        one is read in place; any other is deserialized first. The checks are the same."""
+        image = self._command_image
+        if image is not None and image.load(data):
+            self._take_command(
+                self._command_names, image.field("effort").copy(), image.stamp().get_ns()
             )
+            return
+        try:
+            msg = deserialize_message(data, EffortCommand)
+        except Exception as exc:  # a publisher of another type on this topic name
+            self.commands.rejected += 1
+            self._throttled("undecodable", f"undecodable effort command ({type(exc).__name__})")
+            return
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        if not msg.joint_names:
+            self.commands.rejected += 1
+            self._throttled("empty", "effort command names no joints")
+            return
+        if self._take_command(list(msg.joint_names), msg.effort, stamp_ns):
+            self._command_image = WireImage(msg)
+            self._command_names = list(msg.joint_names)
+
+    def _take_command(self, names: list[str], effort: Any, stamp_ns: int) -> bool:
+        try:
+            warning = self.commands.take_stamped(names, effort, time.monotonic(), stamp_ns)
         except CommandRejected as exc:
             self._throttled(exc.cause, str(exc))
-            return
+            return False
         self._stamped_seen = True  # a good stamped command: lockstep follows the stamps from now on
         if warning:
             self._throttled("clipped", warning, rejected=False)
+        return True
 
     # ----------------------------------------------------------------- sensors
     def now_ns(self) -> int:
@@ -232,59 +265,15 @@ class SimNode(Node):
 
     def publish_sensors(self) -> None:
         """Publish this tick's sensors. A re-publication of the same tick (lockstep, before the
-        first command) sends the very same messages: the noise is drawn once per tick."""
+        first command) sends the very same bytes: the noise is drawn once per tick."""
         if self._sensor_tick != self.tick:
-            self._sensor_messages_for_tick()
+            self._sensor_bytes = self._sensors.fill(
+                self.now_ns(), self.noise.apply(self.plant.measure())
+            )
             self._sensor_tick = self.tick
-        for publisher, message in self._sensor_messages:
-            publisher.publish(message)
+        for publisher, data in zip(self._sensor_publishers, self._sensor_bytes, strict=True):
+            publisher.publish(data)
         self._published_wall = time.monotonic()
-
-    def _make_sensor_messages(self) -> list[tuple[Any, Any]]:
-        """The tick's messages, built once and refilled in place every tick (building ROS
-        messages from scratch is a large part of a Python node's per-tick cost)."""
-        js = JointState(name=self.joint_names)
-        odom = Odometry()
-        odom.header.frame_id = topics.WORLD_FRAME
-        odom.child_frame_id = topics.OBJECT_FRAME
-        wrenches = [WrenchStamped() for _ in self.pub_wrench]
-        contact = WrenchStamped()
-        for w in (*wrenches, contact):
-            w.header.frame_id = topics.WORLD_FRAME
-        return [
-            (self.pub_clock, Clock()),
-            (self.pub_joints, js),
-            *zip(self.pub_wrench, wrenches, strict=True),
-            (self.pub_odom, odom),
-            (self.pub_contact, contact),
-        ]
-
-    def _sensor_messages_for_tick(self) -> list[tuple[Any, Any]]:
-        if not self._sensor_messages:
-            self._sensor_messages = self._make_sensor_messages()
-        stamp = _stamp(self.now_ns())
-        m: Measurement = self.noise.apply(self.plant.measure())
-        messages = self._sensor_messages
-        n = len(self.pub_wrench)
-        clock, js = messages[0][1], messages[1][1]
-        odom, contact = messages[2 + n][1], messages[3 + n][1]
-        clock.clock = stamp
-        js.header.stamp = stamp
-        js.position = np.concatenate([a.q for a in m.arms]).tolist()
-        js.velocity = np.concatenate([a.qdot for a in m.arms]).tolist()
-        js.effort = np.concatenate([a.effort for a in m.arms]).tolist()
-        for (_, msg), arm in zip(messages[2 : 2 + n], m.arms, strict=True):
-            _fill_wrench(msg, stamp, arm.wrench_on_object)
-        odom.header.stamp = stamp
-        pose = odom.pose.pose
-        pose.position.x, pose.position.y, pose.position.z = m.object_position.tolist()
-        o = pose.orientation
-        o.x, o.y, o.z, o.w = quaternion_from_rotation(m.object_rotation).tolist()
-        t = odom.twist.twist  # ROS: the twist is in child_frame_id, the object's body frame
-        t.linear.x, t.linear.y, t.linear.z = (m.object_rotation.T @ m.object_twist[:3]).tolist()
-        t.angular.x, t.angular.y, t.angular.z = (m.object_rotation.T @ m.object_twist[3:]).tolist()
-        _fill_wrench(contact, stamp, m.contact_wrench)
-        return messages
 
     def publish_status(self) -> None:
         msg = SimStatus()
@@ -341,10 +330,54 @@ class SimNode(Node):
         return self.tick >= limit
 
 
-def _fill_wrench(msg: WrenchStamped, stamp: Time, w: np.ndarray) -> None:
-    msg.header.stamp = stamp
-    f, m = msg.wrench.force, msg.wrench.torque
-    f.x, f.y, f.z, m.x, m.y, m.z = w.tolist()
+class SensorImages:
+    """The sensor messages of a tick, kept serialized (:mod:`mic_controller.wire`): each tick
+    writes the measurement into their fields and publishes their bytes, in this order:
+    /clock, /joint_states, the wrist wrenches (arm order), /object/odom, /sim/contact_wrench."""
+
+    def __init__(self, joint_names: list[str], arms: int) -> None:
+        n = len(joint_names)
+        self.clock = WireImage(Clock())
+        js = JointState(name=joint_names, position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
+        self.joints = WireImage(js)
+        world = Header(frame_id=topics.WORLD_FRAME)
+        self.wrenches = [WireImage(WrenchStamped(header=world)) for _ in range(arms)]
+        self.odom = WireImage(Odometry(header=world, child_frame_id=topics.OBJECT_FRAME))
+        self.contact = WireImage(WrenchStamped(header=world))
+        self.images = [self.clock, self.joints, *self.wrenches, self.odom, self.contact]
+        self._stamps = [self.clock.stamp("clock")] + [im.stamp() for im in self.images[1:]]
+        self._q, self._qdot, self._effort = (
+            self.joints.field(f) for f in ("position", "velocity", "effort")
+        )
+        self._wrench_views = [im.wrench("wrench") for im in self.wrenches]
+        self._pose = self.odom.block(
+            [f"pose.pose.position.{a}" for a in "xyz"]
+            + [f"pose.pose.orientation.{a}" for a in "xyzw"]
+        )
+        self._twist = self.odom.block(
+            [f"twist.twist.{p}.{a}" for p in ("linear", "angular") for a in "xyz"]
+        )
+        self._contact = self.contact.wrench("wrench")
+
+    def fill(self, stamp_ns: int, m: Measurement) -> list[bytes]:
+        """Write measurement ``m`` at sim time ``stamp_ns``; the messages' bytes."""
+        for stamp in self._stamps:
+            stamp.set_ns(stamp_ns)
+        offset = 0
+        for arm, wrench in zip(m.arms, self._wrench_views, strict=True):
+            k = len(arm.q)
+            self._q[offset : offset + k] = arm.q
+            self._qdot[offset : offset + k] = arm.qdot
+            self._effort[offset : offset + k] = arm.effort
+            offset += k
+            wrench[:] = arm.wrench_on_object
+        self._pose[:3] = m.object_position
+        self._pose[3:] = quaternion_from_rotation(m.object_rotation)
+        # ROS: the twist is in child_frame_id, the object's body frame.
+        self._twist[:3] = m.object_rotation.T @ m.object_twist[:3]
+        self._twist[3:] = m.object_rotation.T @ m.object_twist[3:]
+        self._contact[:] = m.contact_wrench
+        return [im.tobytes() for im in self.images]
 
 
 def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:

@@ -71,6 +71,9 @@ class Layout:
     leaves: dict[str, Leaf]
     prefixes: tuple[tuple[int, int], ...]  # (offset, value) of every length prefix
     little_endian: bool
+    strings: tuple[
+        tuple[int, int], ...
+    ] = ()  # (offset, size incl. the NUL) of every string's bytes
 
 
 class _Walker:
@@ -89,6 +92,7 @@ class _Walker:
         self.decode = decode
         self.leaves: dict[str, Leaf] = {}
         self.prefixes: list[tuple[int, int]] = []
+        self.strings: list[tuple[int, int]] = []
 
     def _align(self, pos: int, size: int) -> int:
         rel = pos - _HEADER
@@ -106,6 +110,7 @@ class _Walker:
         n, pos = self._u32(pos)
         if pos + n > len(self.data):
             raise CdrError("message ends inside a string")
+        self.strings.append((pos, n))
         text = self.data[pos : pos + max(0, n - 1)].decode(errors="replace") if self.decode else ""
         return text, pos + n
 
@@ -171,7 +176,13 @@ class CdrDecoder:
         """The byte layout of ``data`` (and of every message with the same length prefixes)."""
         walker = _Walker(self.specs, data, decode=False)
         walker.walk(self.type_name, _HEADER, "")
-        return Layout(len(data), walker.leaves, tuple(walker.prefixes), walker.little)
+        return Layout(
+            len(data),
+            walker.leaves,
+            tuple(walker.prefixes),
+            walker.little,
+            tuple(walker.strings),
+        )
 
     def table(self, messages: Sequence[bytes], fields: Sequence[str]) -> dict[str, NDArray[Any]]:
         """``fields`` of every message as arrays with one row per message.

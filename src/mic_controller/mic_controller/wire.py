@@ -1,0 +1,161 @@
+"""Per-tick messages kept in their serialized form: a CDR image with numpy views on its fields.
+
+A node that sends the same message type every tick, with the same strings and sequence
+lengths (the joint names of /joint_states, the frame ids), spends most of a publish turning
+the Python message into C and serializing it. A :class:`WireImage` does that once: it
+serializes a prototype with rclpy, finds where every numeric field sits in the bytes (by
+walking the type's ``ros2msg`` definition, as :mod:`mic_controller.analysis.cdr` does for
+recordings), and from then on the node writes numbers into numpy views of the buffer and
+publishes the bytes (``Publisher.publish(bytes)``). The same image reads a raw subscription's
+bytes back through the views, without building a Python message.
+
+A received message is read through the views only if it has the prototype's length,
+representation (CDR, little endian), length prefixes and strings (names, frame ids), byte for
+byte: then its layout is the prototype's. Anything else -- other names, other lengths, another
+endianness -- is left to the caller's full ``deserialize_message`` path, so the images change
+nothing about what a node accepts or refuses, only how fast.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+from rclpy.serialization import serialize_message
+
+from mic_controller.analysis.cdr import CdrDecoder, Leaf
+from mic_controller.recording.rosbag2_layout import message_definition
+
+_SIZE_CODE = {
+    "bool": (1, "?"),
+    "byte": (1, "u1"),
+    "char": (1, "u1"),
+    "int8": (1, "i1"),
+    "uint8": (1, "u1"),
+    "int16": (2, "<i2"),
+    "uint16": (2, "<u2"),
+    "int32": (4, "<i4"),
+    "uint32": (4, "<u4"),
+    "float32": (4, "<f4"),
+    "int64": (8, "<i8"),
+    "uint64": (8, "<u8"),
+    "float64": (8, "<f8"),
+}
+
+
+def type_name_of(msg_type: type) -> str:
+    """``"pkg/msg/Type"`` of a rosidl Python message class."""
+    package = msg_type.__module__.split(".", 1)[0]
+    return f"{package}/msg/{msg_type.__name__}"
+
+
+class WireImage:
+    """The serialized bytes of one message, with writable numpy views on its numeric fields.
+
+    Field paths as in :mod:`mic_controller.analysis.cdr`: ``header.stamp.sec``,
+    ``position`` (a sequence: one view of all its elements), ``ee_wrench_required[1].force.x``.
+    """
+
+    def __init__(self, prototype: Any) -> None:
+        self.msg_type = type(prototype)
+        type_name = type_name_of(self.msg_type)
+        data = serialize_message(prototype)
+        encoding, text = message_definition(type_name)
+        if encoding != "ros2msg":  # pragma: no cover - every type the suite sends has a .msg
+            raise ValueError(f"{type_name}: no .msg definition to lay out its bytes")
+        layout = CdrDecoder(type_name, text).layout(data)
+        if not layout.little_endian:  # pragma: no cover - rclpy serializes in host order
+            raise ValueError(f"{type_name}: big-endian CDR is not supported")
+        self._buffer = bytearray(data)
+        self._bytes = np.frombuffer(self._buffer, dtype=np.uint8)
+        self._leaves: dict[str, Leaf] = layout.leaves
+        # The bytes that define the layout and the texts: the representation id, every length
+        # prefix and every string. (Padding is not among them: rclpy leaves it uninitialized.)
+        fixed = np.zeros(len(data), dtype=bool)
+        fixed[:2] = True
+        for offset, _ in layout.prefixes:
+            fixed[offset : offset + 4] = True
+        for offset, size in layout.strings:
+            fixed[offset : offset + size] = True
+        self._fixed_index = np.flatnonzero(fixed)
+        meaningful = fixed.copy()
+        for leaf in self._leaves.values():
+            meaningful[leaf.offset : leaf.offset + _SIZE_CODE[leaf.type][0] * leaf.count] = True
+        self._bytes[~meaningful] = 0  # zero padding: the same message gives the same bytes
+        self._fixed_bytes = self._bytes[self._fixed_index].copy()
+        self.size = len(data)
+
+    # ---------------------------------------------------------------- fields
+    def field(self, path: str) -> NDArray[Any]:
+        """A writable view of the numeric field ``path`` (shape (count,), even for a scalar)."""
+        try:
+            leaf = self._leaves[path]
+        except KeyError:
+            raise KeyError(
+                f"{type_name_of(self.msg_type)} has no numeric field {path!r} in this layout"
+            ) from None
+        size, code = _SIZE_CODE[leaf.type]
+        return self._bytes[leaf.offset : leaf.offset + size * leaf.count].view(code)
+
+    def block(self, paths: Sequence[str]) -> NDArray[Any]:
+        """One writable view over several scalar fields of one type that lie back to back
+        (e.g. ``wrench.force.x`` ... ``wrench.torque.z``)."""
+        leaves = [self._leaves[p] for p in paths]
+        size, code = _SIZE_CODE[leaves[0].type]
+        for a, b in itertools.pairwise(leaves):
+            if b.type != a.type or b.offset != a.offset + size * a.count:
+                raise ValueError(f"fields {paths} are not contiguous in the message bytes")
+        start = leaves[0].offset
+        count = sum(lf.count for lf in leaves)
+        return self._bytes[start : start + size * count].view(code)
+
+    def vector3(self, prefix: str) -> NDArray[np.float64]:
+        """The view of a geometry_msgs Vector3 / Point at ``prefix`` (x, y, z)."""
+        return self.block([f"{prefix}.x", f"{prefix}.y", f"{prefix}.z"])
+
+    def wrench(self, prefix: str) -> NDArray[np.float64]:
+        """The view of a geometry_msgs Wrench at ``prefix``: force x, y, z, torque x, y, z."""
+        return self.block([f"{prefix}.{p}.{a}" for p in ("force", "torque") for a in "xyz"])
+
+    def quaternion(self, prefix: str) -> NDArray[np.float64]:
+        """The view of a geometry_msgs Quaternion at ``prefix`` (x, y, z, w)."""
+        return self.block([f"{prefix}.{a}" for a in "xyzw"])
+
+    def stamp(self, prefix: str = "header.stamp") -> StampView:
+        """The (sec, nanosec) pair of a builtin_interfaces/Time at ``prefix``."""
+        return StampView(self.field(f"{prefix}.sec"), self.field(f"{prefix}.nanosec"))
+
+    # ----------------------------------------------------------------- bytes
+    def tobytes(self) -> bytes:
+        """The current message, serialized (what ``Publisher.publish`` takes)."""
+        return bytes(self._buffer)
+
+    def load(self, data: bytes) -> bool:
+        """Take ``data`` into the buffer if it has this image's layout and fixed bytes
+        (then every view reads the received values); False leaves the buffer unchanged."""
+        if len(data) != self.size:
+            return False
+        incoming = np.frombuffer(data, dtype=np.uint8)
+        if not np.array_equal(incoming[self._fixed_index], self._fixed_bytes):
+            return False
+        self._bytes[:] = incoming
+        return True
+
+
+class StampView:
+    """builtin_interfaces/Time inside a :class:`WireImage`, as integer nanoseconds."""
+
+    __slots__ = ("_nanosec", "_sec")
+
+    def __init__(self, sec: NDArray[np.int32], nanosec: NDArray[np.uint32]) -> None:
+        self._sec, self._nanosec = sec, nanosec
+
+    def get_ns(self) -> int:
+        return int(self._sec[0]) * 1_000_000_000 + int(self._nanosec[0])
+
+    def set_ns(self, stamp_ns: int) -> None:
+        sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
+        self._sec[0], self._nanosec[0] = sec, nanosec

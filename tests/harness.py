@@ -175,3 +175,50 @@ class TopicProbe:
     def close(self) -> None:
         self.executor.shutdown()
         self.node.destroy_node()
+
+
+def clean_dead_shared_memory() -> None:
+    """``fastdds shm clean``: remove the Fast DDS segments of processes that died without
+    cleaning up (a SIGKILLed node); segments a live process holds are left alone. A test that
+    SIGKILLs a node calls this, or the session's leftover check would rightly fail."""
+    subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True, timeout=60)
+
+
+def children_of(pid: int) -> dict[int, str]:
+    """The live child processes of ``pid``: pid -> command line (from /proc)."""
+    found: dict[int, str] = {}
+    for entry in Path("/proc").iterdir():
+        if not entry.name.isdigit():
+            continue
+        try:
+            stat = (entry / "stat").read_text()
+            cmdline = (entry / "cmdline").read_bytes()
+        except OSError:  # gone meanwhile
+            continue
+        if int(stat.rsplit(")", 1)[1].split()[1]) == pid:
+            found[int(entry.name)] = cmdline.replace(b"\0", b" ").decode(errors="replace").strip()
+    return found
+
+
+def rss_kib(pid: int) -> int:
+    """Resident set size of a live process [KiB] (VmRSS in /proc/<pid>/status)."""
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("VmRSS:"):
+            return int(line.split()[1])
+    raise ValueError(f"no VmRSS for process {pid}")
+
+
+def log_lines(text: str, needle: str) -> list[tuple[float, str]]:
+    """The ROS log lines of ``text`` that contain ``needle``, with their wall time [s] (the
+    ``[LEVEL] [<seconds>] [node]: message`` format of the console logger)."""
+    found = []
+    for line in text.splitlines():
+        if needle not in line:
+            continue
+        parts = line.split("] [", 2)
+        try:
+            stamp = float(parts[1])
+        except (IndexError, ValueError):
+            stamp = float("nan")
+        found.append((stamp, line))
+    return found

@@ -101,7 +101,7 @@ def connect(probe: TopicProbe, sim: FakeSim, node: Proc, commands: list[Any]) ->
     last = -1
     while len(commands) != last:
         last = len(commands)
-        probe.spin_until(lambda: len(commands) > last, 0.3)
+        probe.spin_until(lambda n=last: len(commands) > n, 0.3)
     commands.clear()
 
 

@@ -25,7 +25,13 @@ from rclpy.task import Future
 
 from mic_controller.recording.mcap_writer import DEFAULT_CHUNK_SIZE
 from mic_controller.recording.recorder import Recorder, RecorderOptions
-from mic_controller.ros_runtime import StartupError, init_ros, make_executor, shutdown
+from mic_controller.ros_runtime import (
+    StartupError,
+    freeze_startup_objects,
+    init_ros,
+    make_executor,
+    shutdown,
+)
 
 
 def default_output() -> Path:
@@ -84,6 +90,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         node = Recorder(options_from(args))
         executor.add_node(node)
+        freeze_startup_objects()
         while not stop.requested and rclpy.utilities.ok():
             executor.spin_until_future_complete(never, timeout_sec=0.02)
             node.poll()

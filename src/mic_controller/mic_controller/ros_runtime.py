@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import gc
 import signal
 import sys
 from collections.abc import Callable
@@ -57,6 +58,14 @@ def shutdown(executor: Executor | None, node: Node | None) -> None:
         rclpy.shutdown()
 
 
+def freeze_startup_objects() -> None:
+    """Keep what start-up allocated (modules, models, messages) out of the garbage collector's
+    sweeps: a full collection then walks only what the loop itself allocates, which keeps its
+    pauses short in a 1 kHz loop."""
+    gc.collect()
+    gc.freeze()
+
+
 def run_node(
     make_node: Callable[[], Node],
     args: list[str] | None = None,
@@ -75,6 +84,7 @@ def run_node(
     try:
         node = make_node()
         executor.add_node(node)
+        freeze_startup_objects()
         while not stop.requested and rclpy.utilities.ok():
             executor.spin_once(timeout_sec=0.1)
             if on_tick is not None:

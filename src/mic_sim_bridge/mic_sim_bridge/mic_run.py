@@ -6,7 +6,10 @@ Starts ``mic_record``, ``sim_node`` and ``mic_node`` as child processes on a ROS
 its own, shows progress in sim time, stops them cleanly when the scenario's duration has been
 simulated, and prints where the MCAP file is and the run's headline metrics (from
 ``mic_analyze``). A child that fails stops the others; its error is shown and mic_run exits
-non-zero. Ctrl-C (SIGINT) or SIGTERM stops everything cleanly and keeps the recording.
+non-zero (1). When it is mic_node, the simulator and the recorder are given time first to
+show its watchdog taking over (it holds the arms), which the recording keeps. Ctrl-C (SIGINT)
+or SIGTERM stops everything cleanly and keeps the recording. A bad ``--out`` (a file where a
+directory must be, no permission) is refused with one line and status 2.
 """
 
 from __future__ import annotations
@@ -26,7 +29,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from mic_controller import topics
-from mic_controller.scenario import ESTIMATORS, LAWS, ScenarioError, load_scenario
+from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
 
 DOMAIN_RANGE = (120, 230)  # ROS_DOMAIN_IDs mic_run picks from (tests use 20-99)
 SENSOR_TOPICS = (
@@ -40,6 +43,49 @@ SENSOR_TOPICS = (
 
 class RunError(Exception):
     """The run cannot go on; the message is for the user (one or a few lines)."""
+
+    status = 1
+
+
+class UsageError(RunError):
+    """A bad command line the parser cannot see (an unusable ``--out``): exit status 2."""
+
+    status = 2
+
+
+class ChildFailedError(RunError):
+    """A child exited while the run was going on."""
+
+
+# After mic_node died: how long the simulator's watchdog may take to report (on /sim/status)
+# that it holds the arms, beyond its own command timeout, before mic_run stops it anyway.
+WATCHDOG_REPORT_GRACE_S = 5.0
+
+
+def describe_exit(code: int | None) -> str:
+    """``exited with status 2`` or ``was killed by SIGKILL`` (a negative Popen return code)."""
+    if code is not None and code < 0:
+        try:
+            return f"was killed by {signal.Signals(-code).name}"
+        except ValueError:
+            return f"was killed by signal {-code}"
+    return f"exited with status {code}"
+
+
+def prepare_out_dir(out: Path, name: str) -> Path:
+    """``out/name``, created; UsageError (one line) when that cannot be."""
+    out_dir = out / name
+    in_the_way = next((p for p in (out_dir, *out_dir.parents) if p.exists()), None)
+    if in_the_way is not None and not in_the_way.is_dir():
+        raise UsageError(f"--out {out}: {in_the_way} is a file, not a directory")
+    try:
+        out_dir.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:  # no permission, a read-only file system, ...
+        raise UsageError(f"--out {out}: cannot create {out_dir}: {exc.strerror or exc}") from None
+    mcap = out_dir / f"{name}.mcap"
+    if mcap.is_dir():
+        raise UsageError(f"--out {out}: {mcap} is a directory, not a recording")
+    return out_dir
 
 
 def executable(package: str, name: str) -> Path:
@@ -231,10 +277,72 @@ def wait_for_recorder(node: Any, run: Run, deadline: float) -> None:
         failed = run.failed_child()
         if failed is not None:
             raise RunError(
-                f"{failed.name} exited with status {failed.popen.returncode} while starting:\n{failed.tail()}"
+                f"{failed.name} {describe_exit(failed.popen.returncode)} while starting:\n{failed.tail()}"
             )
         time.sleep(0.05)
     raise RunError("mic_record did not subscribe to the simulator's topics in time")
+
+
+def child_failure(
+    run: Run,
+    failed: Child,
+    node: Any,
+    latest: dict[str, Any],
+    scenario: Scenario,
+    stop: dict[str, bool],
+    stepping: bool,
+) -> str:
+    """What to tell about a child that exited mid-run. When it is mic_node and the simulator
+    was ``stepping`` (before the first command it waits, and there is nothing to hold), first
+    wait (a bounded time) for the simulator to report on /sim/status that its watchdog holds
+    the arms: stopping the simulator at once would end the run -- and the recording -- before
+    the watchdog's timeout, and the recording would not show the hold."""
+    import rclpy  # noqa: PLC0415
+
+    rate = scenario.physics.control_rate_hz
+    last = latest.pop("status", None)
+    at = f" at about {last.tick / rate:.2f} s of sim time" if last is not None else ""
+    lines = [f"{failed.name} {describe_exit(failed.popen.returncode)}{at}:", failed.tail()]
+    others = [c for c in run.children if c is not failed]
+    if failed.name != "mic_node" or not stepping or not all(c.alive() for c in others):
+        return "\n".join(lines)
+    print(
+        f"mic_run: {failed.name} {describe_exit(failed.popen.returncode)}{at}: waiting for the "
+        "simulator's watchdog to hold the arms, then stopping",
+        file=sys.stderr,
+        flush=True,
+    )
+    lost = time.monotonic()
+    deadline = lost + scenario.watchdog.command_timeout_s + WATCHDOG_REPORT_GRACE_S
+    held = None
+    while time.monotonic() < deadline and not stop["now"] and all(c.alive() for c in others):
+        rclpy.spin_once(node, timeout_sec=0.05)
+        status = latest.get("status")
+        if status is not None and status.watchdog_active:
+            held = status
+            break
+    if held is not None:
+        lines.append(
+            f"mic_run: the simulator's watchdog holds the arms ({held.watchdog_hold} hold; "
+            f"reported at {held.tick / rate:.2f} s of sim time, {time.monotonic() - lost:.2f} s "
+            "after mic_node was found gone)"
+        )
+    else:
+        lines.append(
+            "mic_run: the simulator did not report its watchdog holding the arms within "
+            f"{time.monotonic() - lost:.1f} s"
+        )
+    return "\n".join(lines)
+
+
+def recording_after_failure(mcap: Path, codes: dict[str, int]) -> str:
+    """One line on the recording of a run that a failed child ended."""
+    code = codes.get("mic_record")
+    if code == 0:
+        return f"mic_run: recording (closed cleanly, up to the failure): {mcap}"
+    if code is None:
+        return "mic_run: no recording (mic_record was not started)"
+    return f"mic_run: recording (truncated: mic_record {describe_exit(code)}): {mcap}"
 
 
 def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
@@ -246,8 +354,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
     duration = args.duration or scenario.duration_s
     ticks = round(duration * scenario.physics.control_rate_hz)
     name = args.name or f"{scenario.name}_{law}" + (f"_{args.estimator}" if args.estimator else "")
-    out_dir = args.out / name
-    out_dir.mkdir(parents=True, exist_ok=True)
+    out_dir = prepare_out_dir(args.out, name)
     mcap = out_dir / f"{name}.mcap"
     if mcap.exists():
         mcap.unlink()  # a re-run replaces the previous recording of the same name
@@ -335,8 +442,10 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 failed = run.failed_child()
                 if failed is not None:
                     progress.done()
-                    raise RunError(
-                        f"{failed.name} exited with status {failed.popen.returncode}:\n{failed.tail()}"
+                    raise ChildFailedError(
+                        child_failure(
+                            run, failed, node, latest, scenario, stop, sim_started is not None
+                        )
                     )
                 status = latest.get("status")
                 if status is None or status.tick == 0:  # not started: the start deadline holds
@@ -361,6 +470,12 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     break
             progress.done()
             wall = time.monotonic() - (sim_started or started)
+        except ChildFailedError as exc:
+            codes = run.stop_all()
+            raise ChildFailedError(
+                f"{exc}\n{recording_after_failure(mcap, codes)}\n"
+                f"mic_run: logs: {out_dir}/{{sim_node,mic_node,mic_record}}.log"
+            ) from None
         except BaseException:  # any failure, ours or rclpy's: no child may be left running
             run.stop_all()
             raise
@@ -374,7 +489,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
     print(f"mic_run: logs: {out_dir}/{{sim_node,mic_node,mic_record}}.log")
     if bad:
         details = "\n".join(
-            f"  {n} exited with status {c}:\n{next(ch for ch in run.children if ch.name == n).tail()}"
+            f"  {n} {describe_exit(c)}:\n{next(ch for ch in run.children if ch.name == n).tail()}"
             for n, c in bad.items()
         )
         raise RunError(f"a child did not stop cleanly:\n{details}")
@@ -436,7 +551,7 @@ def main(argv: list[str] | None = None) -> int:
         return execute(args, stop)
     except RunError as exc:
         print(f"mic_run: {exc}", file=sys.stderr)
-        return 1
+        return exc.status
 
 
 if __name__ == "__main__":

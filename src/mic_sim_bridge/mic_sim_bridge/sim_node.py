@@ -4,7 +4,7 @@ takes joint efforts and publishes the sensors.
     ros2 run mic_sim_bridge sim_node --ros-args -p scenario:=paper_1dof [-p mode:=realtime]
 
 Topics (see mic_controller.topics for the full contract):
-  publishes  /clock, /joint_states, /<arm>/ft_sensor/wrench, /object/odom,
+  publishes  /clock (every ``clock_period_ticks``), /joint_states, /<arm>/ft_sensor/wrench, /object/odom,
              /sim/contact_wrench, /sim/status
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
@@ -47,7 +47,13 @@ from std_msgs.msg import Float64MultiArray, Header
 
 from mic_controller import topics
 from mic_controller.core.spatial import quaternion_from_rotation
-from mic_controller.ros_runtime import StartupError, init_ros, make_executor, shutdown
+from mic_controller.ros_runtime import (
+    StartupError,
+    freeze_startup_objects,
+    init_ros,
+    make_executor,
+    shutdown,
+)
 from mic_controller.scenario import Scenario, ScenarioError, load_scenario
 from mic_controller.wire import WireImage
 from mic_msgs.msg import EffortCommand, SimStatus
@@ -94,6 +100,19 @@ class SimNode(Node):
                     "status_period_ticks",
                     100,
                     ParameterDescriptor(description="ticks between /sim/status messages"),
+                ).value
+            ),
+        )
+        self.clock_period = max(
+            1,
+            int(
+                self.declare_parameter(
+                    "clock_period_ticks",
+                    1,
+                    ParameterDescriptor(
+                        description="ticks between /clock messages (1: every tick; lockstep "
+                        "controllers go by the sensor stamps and need fewer)"
+                    ),
                 ).value
             ),
         )
@@ -177,8 +196,7 @@ class SimNode(Node):
         self._last_error_wall: dict[str, float] = {}
         self._sensor_tick = -1
         self._sensors = SensorImages(self.joint_names, len(self.scenario.arms))
-        self._sensor_publishers = [
-            self.pub_clock,
+        self._sensor_publishers = [  # after /clock
             self.pub_joints,
             *self.pub_wrench,
             self.pub_odom,
@@ -271,7 +289,9 @@ class SimNode(Node):
                 self.now_ns(), self.noise.apply(self.plant.measure())
             )
             self._sensor_tick = self.tick
-        for publisher, data in zip(self._sensor_publishers, self._sensor_bytes, strict=True):
+        if self.tick % self.clock_period == 0:
+            self.pub_clock.publish(self._sensor_bytes[0])
+        for publisher, data in zip(self._sensor_publishers, self._sensor_bytes[1:], strict=True):
             publisher.publish(data)
         self._published_wall = time.monotonic()
 
@@ -457,6 +477,7 @@ def main(args: list[str] | None = None) -> int:
             return 2
         executor = make_executor(str(node.declare_parameter("executor", "events").value))
         executor.add_node(node)
+        freeze_startup_objects()
         (run_realtime if node.mode == "realtime" else run_lockstep)(node, executor, stop)
         if node.finished:
             node.publish_status()

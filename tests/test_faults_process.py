@@ -305,12 +305,6 @@ def test_mic_node_rides_out_a_killed_simulator_and_follows_a_new_one(
     check_recovery(seen, 1_200_000_000)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="mic_node.py MicNode._maybe_tick (lines 564-565 at 089167c): a joint-state stamp at or before the last tick is "
-    "ignored unless it went back by more than 1 s, so a simulator restarted (at sim time 0) after "
-    "less than 1 s of sim time is never answered, and its lockstep never starts",
-)
 def test_mic_node_follows_a_new_simulator_after_less_than_a_second_of_sim_time(
     procs: Processes, probe: TopicProbe
 ) -> None:

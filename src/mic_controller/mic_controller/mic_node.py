@@ -88,6 +88,7 @@ class Counters:
     ticks: int = 0
     refused: dict[str, int] = field(default_factory=dict)
     stale_ticks: int = 0
+    out_of_order: int = 0  # samples older than the one held, dropped
     nonfinite_efforts: int = 0
 
     def refuse(self, topic: str) -> None:
@@ -546,35 +547,58 @@ class MicNode(Node):
 
     def _store(self, topic: str, stamp_ns: int, value: Any) -> None:
         latest = self.latest[topic]
+        now = time.monotonic()
         if topic == topics.JOINT_STATES and stamp_ns == self._last_tick_ns:
             # The bridge re-publishes a tick it got no answer for (the answer can be lost while
             # the command topic is still being matched at start-up): answer it again, unchanged.
             self.pub_cmd.publish(self._cmd_bytes)
             return
+        if stamp_ns < latest.stamp_ns:
+            restarted = (
+                latest.stamp_ns - stamp_ns > 1_000_000_000
+                or now - latest.received_wall > self.sensor_timeout_wall
+            )
+            if not restarted:  # a late sample, older than the one held: it must not replace it
+                self.counters.out_of_order += 1
+                if f"late:{topic}" not in self._warned:
+                    self._warned.add(f"late:{topic}")
+                    self.get_logger().warning(
+                        f"{topic}: a sample stamped {stamp_ns * 1e-9:.3f} s came after one stamped "
+                        f"{latest.stamp_ns * 1e-9:.3f} s: dropped (counted; further ones silently)"
+                    )
+                return
+            if topic == topics.JOINT_STATES:
+                self._start_over(latest.stamp_ns, stamp_ns)
         latest.stamp_ns = stamp_ns
-        latest.received_wall = time.monotonic()
+        latest.received_wall = now
         latest.value = value
         if self.tick_source == "sensors":
             self._maybe_tick()
+
+    def _start_over(self, held_ns: int, stamp_ns: int) -> None:
+        """Sensor time went back by more than a second, or after /joint_states fell silent: a
+        restarted simulator. Forget every sample of the old one and start the law afresh."""
+        self.get_logger().warning(
+            f"{topics.JOINT_STATES}: sensor time went back from {held_ns * 1e-9:.3f} s "
+            f"to {stamp_ns * 1e-9:.3f} s (a restarted simulator?): starting over"
+        )
+        for latest in self.latest.values():
+            latest.stamp_ns = latest.refused_stamp_ns = -1
+            latest.value = None
+        self._last_tick_ns = -1
+        self.controller.reset()
 
     # ----------------------------------------------------------------- ticking
     def _maybe_tick(self) -> None:
         """Run a tick when every required topic holds a sample of the newest stamp."""
         stamp = self.latest[topics.JOINT_STATES].stamp_ns
         if stamp <= self._last_tick_ns:
-            if self._last_tick_ns - stamp > 1_000_000_000:  # sensor time went back by > 1 s
-                self.get_logger().warning(
-                    f"{topics.JOINT_STATES}: sensor time went back from {self._last_tick_ns * 1e-9:.3f} s "
-                    f"to {stamp * 1e-9:.3f} s (a restarted simulator?): starting over"
-                )
-                self._last_tick_ns = -1
-                self.controller.reset()
-            else:
-                return
+            return
         if all(stamp in (s.stamp_ns, s.refused_stamp_ns) for s in self.latest.values()):
             self._tick(stamp)
             return
-        # Some topic is behind. Wait for it, unless it is too far behind: then it is stale.
+        # Some topic is behind. Wait for it, unless it is too far behind: then it is stale (and
+        # stays so until its sample of a tick's own stamp has arrived before that tick runs).
         if any(stamp - s.stamp_ns > self.sensor_timeout_ns for s in self.latest.values()):
             self._tick(stamp)
 

@@ -625,11 +625,17 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
             for p in pairs_raw
         ):
             n.fail(f"expected a list of [i, j] arm index pairs, got {pairs_raw!r}", "squeeze_pairs")
-        forces = (
-            n.vector("squeeze_forces", len(pairs_raw), default=[0.0] * len(pairs_raw))
-            if pairs_raw
-            else np.zeros(0)
-        )
+        for i, j in pairs_raw:
+            if i == j:
+                n.fail(f"pair [{i}, {j}] must join two different arms", "squeeze_pairs")
+            # The squeeze force acts along the line between the two grasp points (Eq. 11).
+            if np.linalg.norm(grasps[i].position - grasps[j].position) < 1e-9:
+                n.fail(
+                    f"pair [{i}, {j}]: the grasp points of {grasps[i].arm} and {grasps[j].arm} "
+                    "coincide, so no squeeze direction exists",
+                    "squeeze_pairs",
+                )
+        forces = n.vector("squeeze_forces", len(pairs_raw), default=[0.0] * len(pairs_raw))
         return ControllerSpec(
             law=n.string("law", "mic", choices=LAWS),
             object_gains=object_gains,

@@ -45,6 +45,8 @@ def main() -> int:
         "joint_states_recorded": recorded,
         "missed_ticks": timing.get("missed_ticks"),
         "latency_s": timing.get("latency_s"),
+        "latency_first_tenth_s": timing.get("latency_first_tenth_s"),
+        "latency_last_tenth_s": timing.get("latency_last_tenth_s"),
     }
     print(f"soak: {args.scenario}/{args.law}, {args.seconds:g} s sim at {rtf:.2f}x real time")
     print(
@@ -59,6 +61,13 @@ def main() -> int:
     if latency:
         print(
             f"  sensor-to-command latency median {1e3 * latency['median']:.2f} ms, p99 {1e3 * latency['p99']:.2f} ms, max {1e3 * latency['max']:.1f} ms"
+        )
+    first, last = timing.get("latency_first_tenth_s"), timing.get("latency_last_tenth_s")
+    if first and last:
+        print(
+            f"  latency over the run: first tenth median {1e3 * first['median']:.2f} ms / p99 "
+            f"{1e3 * first['p99']:.2f} ms, last tenth median {1e3 * last['median']:.2f} ms / p99 "
+            f"{1e3 * last['p99']:.2f} ms"
         )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)

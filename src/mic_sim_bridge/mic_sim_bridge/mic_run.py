@@ -252,9 +252,11 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--cpu-placement",
-        choices=("auto", "none"),
-        default="auto",
-        help="auto: the lockstep pair (sim_node, mic_node) shares one core, mic_record gets the others",
+        choices=("none", "pair"),
+        default="none",
+        help="none (default): the kernel places the processes; pair: the lockstep pair "
+        "(sim_node, mic_node) shares one core and mic_record gets the others (measured slower "
+        "on 2 cores: 0.47x vs 0.55x real time, dual_arm_box)",
     )
     args = parser.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
@@ -368,7 +370,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
         run = Run(args, out_dir, env)
         available = sorted(os.sched_getaffinity(0))
         pair_cpus = recorder_cpus = None
-        if args.cpu_placement == "auto" and len(available) >= 2 and not args.realtime:
+        if args.cpu_placement == "pair" and len(available) >= 2 and not args.realtime:
             pair_cpus, recorder_cpus = {available[0]}, set(available[1:])
         print(
             f"mic_run: {scenario.name} with {law}, {duration:g} s of sim time "

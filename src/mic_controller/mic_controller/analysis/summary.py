@@ -216,8 +216,12 @@ def _timing(a: RunAnalyzer) -> dict[str, Any]:
     latency, source = _latency(a)
     missed, gaps, period_ns = m.missed_ticks(a.js_stamp.values)
     compute = a.signals.get("compute_time")
+    tenth = len(latency) // 10
     return {
         "latency_s": _dist(latency),
+        # The first and the last tenth of the run: does the loop slow down as it goes?
+        "latency_first_tenth_s": _dist(latency[:tenth]),
+        "latency_last_tenth_s": _dist(latency[len(latency) - tenth :]),
         "latency_source": source,
         "compute_time_s": _dist(compute.full()[1][:, 0] if compute else np.zeros(0)),
         "period_s": _num(period_ns * 1e-9) if period_ns else None,

@@ -222,6 +222,25 @@ def joint_state_size(n_joints: int) -> int:
     return len(serialize_message(msg))
 
 
+def print_realtime(report: dict[str, Any]) -> None:
+    """Late ticks, jitter percentiles and the jitter histogram of sim_node's timing report."""
+    if not report:
+        print("  (no timing report from sim_node)")
+        return
+    j = report["jitter_s"]
+    print(
+        f"  ticks late {report['ticks_late']} of {report['ticks']} ({100 * report['late_fraction']:.2f} %, "
+        f"target <= 1 %); tick jitter median {1e3 * j['p50']:.3f} ms, p99 {1e3 * j['p99']:.3f} ms "
+        f"(target <= 1 ms), max {1e3 * j['max']:.2f} ms"
+    )
+    edges, counts = report["histogram_ms"]["edges"], report["histogram_ms"]["counts"]
+    total = max(1, sum(counts))
+    for lo, hi, n in zip(edges, edges[1:], counts, strict=False):
+        span = f"{lo:g}-{hi:g} ms" if hi is not None else f">= {lo:g} ms"
+        bar = "#" * round(50 * n / total)
+        print(f"    {span:>13s} {n:7d} {bar}")
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument(
@@ -295,34 +314,34 @@ def main() -> int:
                     f"  {scenario:14s} sensor-to-command median / ping-pong median = {median / np.median(rtts):.2f} (target <= 1.5)"
                 )
         if args.realtime_seconds > 0:
-            print(f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s")
-            out = Path(tmp) / "realtime"
-            _, metrics, rss = mic_run("dual_arm_box", args.realtime_seconds, out, "--realtime")
-            timing = metrics.get("timing", {})
-            ticks = round(args.realtime_seconds * 1000)
-            late = timing.get("sim_ticks_late") or 0
-            growth = {
-                name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
-                for name, values in rss.items()
-                if values
-            }
-            results["realtime"] = {
-                "ticks": ticks,
-                "ticks_late": late,
-                "late_fraction": late / ticks,
-                "jitter_max_s": timing.get("sim_tick_jitter_max_s"),
-                "missed_ticks": timing.get("missed_ticks"),
-                "rss_growth_mb": growth,
-                "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
-            }
-            print(
-                f"  ticks late {late} of {ticks} ({100 * late / ticks:.2f} %), largest tick jitter "
-                f"{1e3 * (timing.get('sim_tick_jitter_max_s') or float('nan')):.2f} ms, missed ticks {timing.get('missed_ticks')}"
-            )
-            print(
-                "  resident memory growth [MB]: "
-                + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())
-            )
+            for label, extra in (
+                ("normal scheduling", ()),
+                ("SCHED_FIFO 50", ("--rt-priority", "50")),
+            ):
+                key = "realtime" if not extra else "realtime_fifo"
+                print(f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s, {label}")
+                out = Path(tmp) / key
+                _, metrics, rss = mic_run(
+                    "dual_arm_box", args.realtime_seconds, out, "--realtime", *extra
+                )
+                report_file = next(out.glob("*/sim_timing.json"), None)
+                report = json.loads(report_file.read_text()) if report_file else {}
+                growth = {
+                    name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
+                    for name, values in rss.items()
+                    if values
+                }
+                results[key] = {
+                    **report,
+                    "missed_ticks": metrics.get("timing", {}).get("missed_ticks"),
+                    "rss_growth_mb": growth,
+                    "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
+                }
+                print_realtime(report)
+                print(
+                    "  resident memory growth [MB]: "
+                    + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())
+                )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

@@ -97,17 +97,37 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3)} ms | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
-    rt = loop.get("realtime")
-    if rt:
+    for key, label in (("realtime", "normal scheduling"), ("realtime_fifo", "SCHED_FIFO 50")):
+        rt = loop.get(key)
+        if not rt or "jitter_s" not in rt:
+            continue
+        j = rt["jitter_s"]
         lines.append(
-            f"| real-time mode, dual_arm_box | {rt['ticks_late']} of {rt['ticks']} ticks late "
-            f"({fmt(100 * rt['late_fraction'])} %), largest jitter {fmt(rt.get('jitter_max_s'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
+            f"| real-time mode, dual_arm_box, {label} | {rt['ticks_late']} of {rt['ticks']} ticks late "
+            f"({fmt(100 * rt['late_fraction'])} %), tick jitter p99 {fmt(j.get('p99'), 1e3, 3)} ms, "
+            f"max {fmt(j.get('max'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
         )
         lines.append(
-            "| resident memory growth over the real-time run | "
+            f"| resident memory growth over the real-time run ({label}) | "
             + ", ".join(f"{n} {g:+.1f} MB" for n, g in rt.get("rss_growth_mb", {}).items())
             + " | - | - | < 20 MB |"
         )
+    histograms = [
+        (label, loop[key]["histogram_ms"])
+        for key, label in (("realtime", "normal scheduling"), ("realtime_fifo", "SCHED_FIFO 50"))
+        if "histogram_ms" in loop.get(key, {})
+    ]
+    if histograms:
+        lines += ["", "Real-time tick jitter |period - 1 ms|, ticks per bin:", ""]
+        lines.append("| bin | " + " | ".join(label for label, _ in histograms) + " |")
+        lines.append("|---|" + "---|" * len(histograms))
+        edges = histograms[0][1]["edges"]
+        for k in range(len(edges) - 1):
+            lo, hi = edges[k], edges[k + 1]
+            span = f"{lo:g}-{hi:g} ms" if hi is not None else f">= {lo:g} ms"
+            lines.append(
+                f"| {span} | " + " | ".join(str(h["counts"][k]) for _, h in histograms) + " |"
+            )
     lines += ["", f"Total benchmark time: {time.monotonic() - started:.0f} s."]
     summary = RESULTS / "summary.md"
     summary.write_text("\n".join(lines) + "\n")

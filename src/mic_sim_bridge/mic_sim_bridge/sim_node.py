@@ -27,9 +27,13 @@ so; control resumes when commands return.
 
 from __future__ import annotations
 
+import json
+import math
 import sys
 import time
+from collections.abc import Sequence
 from dataclasses import replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -209,6 +213,17 @@ class SimNode(Node):
         self._published_wall = 0.0
         self._periods: list[float] = []
         self._late = 0
+        self.tick_starts: list[float] = []  # real-time mode: wall time each tick started [s]
+        self.timing_report_path = str(
+            self.declare_parameter(
+                "timing_report",
+                "",
+                ParameterDescriptor(
+                    description="real-time mode: write the run's tick timing (jitter "
+                    "percentiles, histogram) to this JSON file at the end"
+                ),
+            ).value
+        )
         self._step_times: list[float] = []
         self.get_logger().info(
             f"scenario {self.scenario.name} ({self.scenario.description}); mode {self.mode}; "
@@ -452,6 +467,7 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
                 break
             executor.spin_once(timeout_sec=min(remaining, 0.002) if remaining > 2e-4 else 0.0)
         start = time.monotonic()
+        node.tick_starts.append(start)
         if last_start is not None:
             node._periods.append(start - last_start)
             if start - next_tick > period:
@@ -463,6 +479,48 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
         node.report_watchdog(node.watchdog.update(start, newest))
         node.step(None if node.watchdog.active else node.commands.efforts())
         node.publish_sensors()
+
+
+JITTER_BINS_MS = (0.0, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, math.inf)
+
+
+def timing_report(tick_starts: Sequence[float], period_s: float, late: int) -> dict[str, Any]:
+    """Real-time tick timing of a run: jitter |start_k - start_(k-1) - period| [s] by
+    percentile and as a histogram over ``JITTER_BINS_MS``, and the ticks started late."""
+    jitter = np.abs(np.diff(np.asarray(tick_starts, dtype=np.float64)) - period_s)
+    counts, _ = np.histogram(jitter * 1e3, bins=np.asarray(JITTER_BINS_MS))
+    pct = (
+        {f"p{q:g}": float(np.percentile(jitter, q)) for q in (50, 90, 99, 99.9)}
+        if len(jitter)
+        else {}
+    )
+    return {
+        "ticks": len(tick_starts),
+        "period_s": period_s,
+        "ticks_late": late,
+        "late_fraction": late / max(1, len(tick_starts)),
+        "jitter_s": {**pct, "max": float(jitter.max()) if len(jitter) else None},
+        "histogram_ms": {
+            "edges": [e if math.isfinite(e) else None for e in JITTER_BINS_MS],
+            "counts": counts.tolist(),
+        },
+    }
+
+
+def report_realtime_timing(node: SimNode) -> None:
+    report = timing_report(node.tick_starts, node.period_ns * 1e-9, node._late)
+    j = report["jitter_s"]
+    if j.get("p99") is not None:
+        node.get_logger().info(
+            f"real-time timing: {report['ticks']} ticks, {report['ticks_late']} late "
+            f"({100 * report['late_fraction']:.2f} %), tick jitter median {1e3 * j['p50']:.3f} ms, "
+            f"p99 {1e3 * j['p99']:.3f} ms, max {1e3 * j['max']:.3f} ms"
+        )
+    if node.timing_report_path:
+        try:
+            Path(node.timing_report_path).write_text(json.dumps(report, indent=2))
+        except OSError as exc:
+            node.get_logger().error(f"timing_report {node.timing_report_path}: {exc}")
 
 
 def main(args: list[str] | None = None) -> int:
@@ -479,6 +537,8 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         freeze_startup_objects()
         (run_realtime if node.mode == "realtime" else run_lockstep)(node, executor, stop)
+        if node.mode == "realtime":
+            report_realtime_timing(node)
         if node.finished:
             node.publish_status()
             node.get_logger().info(

@@ -532,8 +532,9 @@ def _grasp(node: _Node, arm_names: list[str]) -> GraspSpec:
 
 def _obstacle(node: _Node) -> ObstacleSpec:
     normal = node.vector("normal", 3)
-    norm = float(np.linalg.norm(normal))
-    if norm < 1e-9:
+    scale = float(np.max(np.abs(normal)))  # normalised in two steps: no overflow near 1e308
+    norm = scale * float(np.linalg.norm(normal / scale)) if scale > 0.0 else 0.0
+    if not norm >= 1e-9:
         node.fail("must be a non-zero vector", "normal")
     return ObstacleSpec(
         kind=node.string("type", "wall", choices=("wall",)),
@@ -629,7 +630,7 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
             if i == j:
                 n.fail(f"pair [{i}, {j}] must join two different arms", "squeeze_pairs")
             # The squeeze force acts along the line between the two grasp points (Eq. 11).
-            if np.linalg.norm(grasps[i].position - grasps[j].position) < 1e-9:
+            if np.max(np.abs(grasps[i].position - grasps[j].position)) < 1e-9:
                 n.fail(
                     f"pair [{i}, {j}]: the grasp points of {grasps[i].arm} and {grasps[j].arm} "
                     "coincide, so no squeeze direction exists",

@@ -350,6 +350,26 @@ def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
     assert len([line for line in err.splitlines() if "bad scenario" in line]) == 1
 
 
+@pytest.mark.parametrize(
+    ("param", "message"),
+    [
+        ("status_period_ticks:=abc", "parameter 'status_period_ticks': Trying to set parameter"),
+        ("mode:=7", "parameter 'mode': Trying to set parameter"),
+        ("clock_period_ticks:=0", "parameter 'clock_period_ticks' must be >= 1, got 0"),
+        ("mode:=fast", "parameter 'mode' must be lockstep or realtime, got 'fast'"),
+    ],
+)
+def test_a_bad_parameter_stops_sim_node_with_one_line_naming_it(
+    procs: Processes, param: str, message: str
+) -> None:
+    sim = start_sim(procs, "paper_1dof", param)
+    assert sim.wait(timeout=30) == 2
+    err = sim.stderr().strip()
+    assert message in err, err
+    assert "Traceback" not in sim.output()
+    assert len(err.splitlines()) == 1, err
+
+
 def test_an_unknown_scenario_name_is_refused(procs: Processes) -> None:
     sim = start_sim(procs, "no_such_scenario")
     assert sim.wait(timeout=30) == 2

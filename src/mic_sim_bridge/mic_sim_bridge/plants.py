@@ -18,14 +18,16 @@ explicitly, Python lists (not numpy arrays) to the dynamics calls.
 
 from __future__ import annotations
 
+import importlib
 import math
+import os
+import sys
 import tempfile
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Protocol
+from typing import Any, Protocol
 
 import numpy as np
-import pybullet as pb
 
 from mic_controller.core.spatial import (
     cross,
@@ -35,6 +37,23 @@ from mic_controller.core.spatial import (
 )
 from mic_controller.scenario import ArmSpec, GraspSpec, ObstacleSpec, Scenario
 from mic_sim_bridge.actuator import Actuator, ButterworthActuator, DirectActuator
+
+
+def _import_pybullet_quietly() -> Any:
+    """``import pybullet``, without the "pybullet build time: ..." line its C module prints on
+    stderr: a node's error output then holds only what the node says."""
+    sys.stderr.flush()
+    saved = os.dup(2)
+    try:
+        with open(os.devnull, "wb") as devnull:
+            os.dup2(devnull.fileno(), 2)
+            return importlib.import_module("pybullet")
+    finally:
+        os.dup2(saved, 2)
+        os.close(saved)
+
+
+pb = _import_pybullet_quietly()
 
 
 class PlantError(ValueError):

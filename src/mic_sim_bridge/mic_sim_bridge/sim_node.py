@@ -79,57 +79,36 @@ class SimNode(Node):
 
     def __init__(self) -> None:
         super().__init__("sim_node")
-        p = self.declare_parameter(
-            "scenario",
-            "",
-            ParameterDescriptor(description="scenario name (config/scenarios) or YAML path"),
+        name = self._param("scenario", "", "scenario name (config/scenarios) or YAML path")
+        mode = self._param("mode", "lockstep", "lockstep | realtime")
+        timeout = self._param(
+            "command_timeout_s", -1.0, "watchdog timeout [s, wall]; <= 0: the scenario's"
         )
-        mode = self.declare_parameter(
-            "mode", "lockstep", ParameterDescriptor(description="lockstep | realtime")
-        ).value
-        timeout = self.declare_parameter(
-            "command_timeout_s",
-            -1.0,
-            ParameterDescriptor(description="watchdog timeout [s, wall]; < 0: the scenario's"),
-        ).value
-        hold = self.declare_parameter(
-            "watchdog_hold",
-            "",
-            ParameterDescriptor(description="damping | gravity; empty: the scenario's"),
-        ).value
-        self.status_period = max(
+        hold = self._param("watchdog_hold", "", "damping | gravity; empty: the scenario's")
+        self.status_period = self._param(
+            "status_period_ticks", 100, "ticks between /sim/status messages", minimum=1
+        )
+        self.clock_period = self._param(
+            "clock_period_ticks",
             1,
-            int(
-                self.declare_parameter(
-                    "status_period_ticks",
-                    100,
-                    ParameterDescriptor(description="ticks between /sim/status messages"),
-                ).value
-            ),
+            "ticks between /clock messages (1: every tick; lockstep controllers go by the "
+            "sensor stamps and need fewer)",
+            minimum=1,
         )
-        self.clock_period = max(
-            1,
-            int(
-                self.declare_parameter(
-                    "clock_period_ticks",
-                    1,
-                    ParameterDescriptor(
-                        description="ticks between /clock messages (1: every tick; lockstep "
-                        "controllers go by the sensor stamps and need fewer)"
-                    ),
-                ).value
-            ),
+        self.max_ticks = self._param(
+            "max_ticks", 0, "stop after this many ticks (0: the scenario's duration)", minimum=0
         )
-        self.max_ticks = int(
-            self.declare_parameter(
-                "max_ticks",
-                0,
-                ParameterDescriptor(
-                    description="stop after this many ticks (0: the scenario's duration)"
-                ),
-            ).value
+        self.executor_kind = self._param("executor", "events", "events | single")
+        self.timing_report_path = self._param(
+            "timing_report",
+            "",
+            "real-time mode: write the run's tick timing (jitter percentiles, histogram) to "
+            "this JSON file at the end",
         )
-        name = str(p.value)
+        if self.executor_kind not in ("events", "single"):
+            raise StartupError(
+                f"sim_node: parameter 'executor' must be events or single, got {self.executor_kind!r}"
+            )
         if not name:
             raise StartupError(
                 "sim_node: parameter 'scenario' is required (a name such as paper_1dof, or a YAML path)"
@@ -214,22 +193,27 @@ class SimNode(Node):
         self._periods: list[float] = []
         self._late = 0
         self.tick_starts: list[float] = []  # real-time mode: wall time each tick started [s]
-        self.timing_report_path = str(
-            self.declare_parameter(
-                "timing_report",
-                "",
-                ParameterDescriptor(
-                    description="real-time mode: write the run's tick timing (jitter "
-                    "percentiles, histogram) to this JSON file at the end"
-                ),
-            ).value
-        )
         self._step_times: list[float] = []
         self.get_logger().info(
             f"scenario {self.scenario.name} ({self.scenario.description}); mode {self.mode}; "
             f"{len(self.scenario.arms)} arm(s); {self.scenario.physics.control_rate_hz:g} Hz x "
             f"{self.scenario.physics.substeps} substeps; watchdog {watchdog.command_timeout_s:g} s -> {watchdog.hold} hold"
         )
+
+    def _param(self, name: str, default: Any, description: str, minimum: int | None = None) -> Any:
+        """Declare a parameter; a value of the wrong type or below ``minimum`` stops the node
+        with one line naming it (StartupError), not with rclpy's traceback."""
+        try:
+            value = self.declare_parameter(
+                name, default, ParameterDescriptor(description=description)
+            ).value
+        except Exception as exc:  # rclpy raises several types for a mistyped value
+            raise StartupError(f"sim_node: parameter '{name}': {exc}") from None
+        if isinstance(default, float) and isinstance(value, int):
+            value = float(value)
+        if minimum is not None and value < minimum:
+            raise StartupError(f"sim_node: parameter '{name}' must be >= {minimum}, got {value}")
+        return value
 
     # ----------------------------------------------------------------- commands
     def _throttled(self, cause: str, message: str, rejected: bool = True) -> None:
@@ -533,7 +517,7 @@ def main(args: list[str] | None = None) -> int:
         except StartupError as exc:
             print(str(exc), file=sys.stderr)
             return 2
-        executor = make_executor(str(node.declare_parameter("executor", "events").value))
+        executor = make_executor(node.executor_kind)
         executor.add_node(node)
         freeze_startup_objects()
         (run_realtime if node.mode == "realtime" else run_lockstep)(node, executor, stop)

@@ -7,6 +7,8 @@ so it has no singularity short of a half-turn error.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
@@ -46,10 +48,30 @@ def rotation_from_quaternion(quat_xyzw: FloatArray) -> FloatArray:
 
 
 def quaternion_from_rotation(rotation: FloatArray) -> FloatArray:
-    """Unit quaternion (x, y, z, w) of a rotation matrix, with w >= 0."""
-    quat = pin.Quaternion(np.asarray(rotation, dtype=np.float64))
-    xyzw = np.array([quat.x, quat.y, quat.z, quat.w])
-    return xyzw if xyzw[3] >= 0.0 else -xyzw
+    """Unit quaternion (x, y, z, w) of a rotation matrix, with w >= 0.
+
+    Shepperd's method (the one Eigen's Quaternion(Matrix3) uses), written out here: building a
+    ``pin.Quaternion`` from a numpy matrix leaks about 70 bytes a call in this Pinocchio
+    build, which a node calling it every tick turns into tens of MB per 10 minutes."""
+    (m00, m01, m02), (m10, m11, m12), (m20, m21, m22) = np.asarray(
+        rotation, dtype=np.float64
+    ).tolist()
+    trace = m00 + m11 + m22
+    if trace > 0.0:
+        s = 2.0 * math.sqrt(trace + 1.0)
+        x, y, z, w = (m21 - m12) / s, (m02 - m20) / s, (m10 - m01) / s, 0.25 * s
+    elif m00 >= m11 and m00 >= m22:
+        s = 2.0 * math.sqrt(1.0 + m00 - m11 - m22)
+        x, y, z, w = 0.25 * s, (m01 + m10) / s, (m02 + m20) / s, (m21 - m12) / s
+    elif m11 >= m22:
+        s = 2.0 * math.sqrt(1.0 + m11 - m00 - m22)
+        x, y, z, w = (m01 + m10) / s, 0.25 * s, (m12 + m21) / s, (m02 - m20) / s
+    else:
+        s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
+        x, y, z, w = (m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
+    sign = 1.0 if w >= 0.0 else -1.0
+    return np.array([x, y, z, w]) * (sign / norm)
 
 
 def rotation_vector(rotation: FloatArray) -> FloatArray:

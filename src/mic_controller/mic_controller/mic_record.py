@@ -52,7 +52,10 @@ def parser() -> argparse.ArgumentParser:
         "--compression", choices=["none", "zstd", "lz4"], default="none", help="chunk compression"
     )
     p.add_argument(
-        "--chunk-size", type=int, default=DEFAULT_CHUNK_SIZE, help="chunk size [bytes] (16384)"
+        "--chunk-size",
+        type=int,
+        default=DEFAULT_CHUNK_SIZE,
+        help=f"chunk size [bytes] ({DEFAULT_CHUNK_SIZE})",
     )
     p.add_argument(
         "--max-chunk-age", type=float, default=0.1, help="write a chunk out at the latest after [s]"

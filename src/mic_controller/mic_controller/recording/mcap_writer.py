@@ -36,7 +36,8 @@ from mic_controller.recording.mcap_format import (
     record,
 )
 
-DEFAULT_CHUNK_SIZE = 16 * 1024  # [bytes]: a killed recorder keeps ~98 % (ROS_FROM_PYPI.md)
+DEFAULT_CHUNK_SIZE = 64 * 1024  # [bytes]: with the 0.1 s age limit a killed recorder keeps >= 99 %;
+# each chunk costs ~0.2 kB of index in memory until the file closes (16 KiB chunks: +16 MB per 10 min at 1 kHz)
 
 
 class McapWriter:

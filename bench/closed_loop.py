@@ -314,11 +314,8 @@ def main() -> int:
                     f"  {scenario:14s} sensor-to-command median / ping-pong median = {median / np.median(rtts):.2f} (target <= 1.5)"
                 )
         if args.realtime_seconds > 0:
-            for label, extra in (
-                ("normal scheduling", ()),
-                ("SCHED_FIFO 50", ("--rt-priority", "50")),
-            ):
-                key = "realtime" if not extra else "realtime_fifo"
+            for label, extra in (("normal scheduling", ()),):
+                key = "realtime"
                 print(f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s, {label}")
                 out = Path(tmp) / key
                 _, metrics, rss = mic_run(

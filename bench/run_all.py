@@ -97,7 +97,7 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3)} ms | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
-    for key, label in (("realtime", "normal scheduling"), ("realtime_fifo", "SCHED_FIFO 50")):
+    for key, label in (("realtime", "normal scheduling"),):
         rt = loop.get(key)
         if not rt or "jitter_s" not in rt:
             continue
@@ -114,7 +114,7 @@ def main() -> int:
         )
     histograms = [
         (label, loop[key]["histogram_ms"])
-        for key, label in (("realtime", "normal scheduling"), ("realtime_fifo", "SCHED_FIFO 50"))
+        for key, label in (("realtime", "normal scheduling"),)
         if "histogram_ms" in loop.get(key, {})
     ]
     if histograms:

@@ -157,11 +157,8 @@ class Run:
     out_dir: Path
     env: dict[str, str]
     children: list[Child] = field(default_factory=list)
-    rt_warned: bool = False
 
-    def start(
-        self, name: str, cmd: list[str | Path], cpus: set[int] | None = None, rt: bool = False
-    ) -> Child:
+    def start(self, name: str, cmd: list[str | Path], cpus: set[int] | None = None) -> Child:
         log = self.out_dir / f"{name}.log"
         handle = log.open("wb")
         popen = subprocess.Popen(
@@ -176,21 +173,6 @@ class Run:
             # A lockstep ping-pong is wake-up bound: the pair runs much faster on one core.
             with contextlib.suppress(OSError):
                 os.sched_setaffinity(popen.pid, cpus)
-        if rt and self.args.rt_priority > 0:
-            # Set before the child has started its threads (the interpreter is still loading):
-            # the executor's and Fast DDS's threads inherit the policy.
-            try:
-                os.sched_setscheduler(
-                    popen.pid, os.SCHED_FIFO, os.sched_param(self.args.rt_priority)
-                )
-            except OSError as exc:
-                if not self.rt_warned:
-                    self.rt_warned = True
-                    print(
-                        f"mic_run: --rt-priority {self.args.rt_priority}: not permitted here "
-                        f"({exc.strerror}); running at normal priority",
-                        flush=True,
-                    )
         child = Child(name, popen, log, handle)
         self.children.append(child)
         return child
@@ -276,17 +258,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "(sim_node, mic_node) shares one core and mic_record gets the others (measured slower "
         "on 2 cores: 0.47x vs 0.55x real time, dual_arm_box)",
     )
-    parser.add_argument(
-        "--rt-priority",
-        type=int,
-        default=0,
-        metavar="N",
-        help="run sim_node and mic_node under SCHED_FIFO at priority N (1-99; needs "
-        "CAP_SYS_NICE or an rtprio limit; 0, the default: normal scheduling)",
-    )
     args = parser.parse_args(argv)
-    if not 0 <= args.rt_priority <= 99:
-        parser.error(f"--rt-priority must be in 0..99, got {args.rt_priority}")
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
     return args
@@ -444,7 +416,6 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"timing_report:={out_dir / 'sim_timing.json'}",
                 ],
                 pair_cpus,
-                rt=True,
             )
             wait_for_recorder(node, run, deadline)
             mic_args = [
@@ -467,7 +438,6 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 "mic_node",
                 [executable("mic_controller", "mic_node"), "--ros-args", *mic_args],
                 pair_cpus,
-                rt=True,
             )
             progress = Progress(duration)
             sim_started = None

@@ -39,12 +39,16 @@ def leaves_at(value: Any, path: str, keys: list[str | int]) -> Iterator[tuple[st
         yield path, keys
 
 
-def cases() -> Iterator[Any]:
+def cases(only_numbers: bool = False) -> Iterator[Any]:
     for name in SCENARIOS:
         path = find_scenario(name)
         data = read_yaml(path.read_text())
         for error_path, keys in leaves(data):
-            yield pytest.param(name, error_path, keys, id=f"{name}:{error_path}")
+            value = data
+            for k in keys:
+                value = value[k]
+            if not only_numbers or numeric(value):
+                yield pytest.param(name, error_path, keys, id=f"{name}:{error_path}")
 
 
 def edited(name: str, keys: list[Any], value: Any) -> tuple[dict[str, Any], Path]:
@@ -99,7 +103,7 @@ def numeric(value: Any) -> bool:
     )
 
 
-@pytest.mark.parametrize(("name", "error_path", "keys"), list(cases()))
+@pytest.mark.parametrize(("name", "error_path", "keys"), list(cases(only_numbers=True)))
 @pytest.mark.parametrize("bad", [math.nan, math.inf, -1e300])
 def test_a_non_finite_or_absurd_number_is_refused_or_harmless(
     name: str, error_path: str, keys: list[Any], bad: float
@@ -108,8 +112,6 @@ def test_a_non_finite_or_absurd_number_is_refused_or_harmless(
     target = data
     for k in keys:
         target = target[k]
-    if not numeric(target):
-        pytest.skip("not a number")
     replace = (lambda v: [bad] * len(v)) if isinstance(target, list) else bad
     data, source = edited(name, keys, replace)
     refused = refused_naming(data, source, error_path)

@@ -26,24 +26,14 @@ import numpy as np
 from numpy.typing import NDArray
 from rclpy.serialization import serialize_message
 
-from mic_controller.analysis.cdr import CdrDecoder, Leaf
+from mic_controller.analysis.cdr import PRIMITIVE_LAYOUT, CdrDecoder, Leaf
 from mic_controller.recording.rosbag2_layout import message_definition
 
-_SIZE_CODE = {
-    "bool": (1, "?"),
-    "byte": (1, "u1"),
-    "char": (1, "u1"),
-    "int8": (1, "i1"),
-    "uint8": (1, "u1"),
-    "int16": (2, "<i2"),
-    "uint16": (2, "<u2"),
-    "int32": (4, "<i4"),
-    "uint32": (4, "<u4"),
-    "float32": (4, "<f4"),
-    "int64": (8, "<i8"),
-    "uint64": (8, "<u8"),
-    "float64": (8, "<f8"),
-}
+
+def _size_code(type_name: str) -> tuple[int, str]:
+    """(size [bytes], little-endian numpy dtype) of a primitive, as the CDR decoder lays it out."""
+    size, code, _ = PRIMITIVE_LAYOUT[type_name]
+    return size, "<" + code
 
 
 def type_name_of(msg_type: type) -> str:
@@ -83,7 +73,7 @@ class WireImage:
         self._fixed_index = np.flatnonzero(fixed)
         meaningful = fixed.copy()
         for leaf in self._leaves.values():
-            meaningful[leaf.offset : leaf.offset + _SIZE_CODE[leaf.type][0] * leaf.count] = True
+            meaningful[leaf.offset : leaf.offset + _size_code(leaf.type)[0] * leaf.count] = True
         self._bytes[~meaningful] = 0  # zero padding: the same message gives the same bytes
         self._fixed_bytes = self._bytes[self._fixed_index].copy()
         self.size = len(data)
@@ -97,14 +87,14 @@ class WireImage:
             raise KeyError(
                 f"{type_name_of(self.msg_type)} has no numeric field {path!r} in this layout"
             ) from None
-        size, code = _SIZE_CODE[leaf.type]
+        size, code = _size_code(leaf.type)
         return self._bytes[leaf.offset : leaf.offset + size * leaf.count].view(code)
 
     def block(self, paths: Sequence[str]) -> NDArray[Any]:
         """One writable view over several scalar fields of one type that lie back to back
         (e.g. ``wrench.force.x`` ... ``wrench.torque.z``)."""
         leaves = [self._leaves[p] for p in paths]
-        size, code = _SIZE_CODE[leaves[0].type]
+        size, code = _size_code(leaves[0].type)
         for a, b in itertools.pairwise(leaves):
             if b.type != a.type or b.offset != a.offset + size * a.count:
                 raise ValueError(f"fields {paths} are not contiguous in the message bytes")

@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from mic_controller.analysis.msgdef import PRIMITIVES, MsgSpec, normalize, parse_schema
 
 # primitive -> (size [bytes], numpy dtype code, struct code)
-_PRIM: dict[str, tuple[int, str, str]] = {
+PRIMITIVE_LAYOUT: dict[str, tuple[int, str, str]] = {
     "bool": (1, "u1", "?"),
     "byte": (1, "u1", "B"),
     "char": (1, "u1", "B"),
@@ -131,7 +131,7 @@ class _Walker:
                         items.append(text)
                     out[f.name] = items
             elif f.type in PRIMITIVES:
-                size, _dtype, code = _PRIM[f.type]
+                size, _dtype, code = PRIMITIVE_LAYOUT[f.type]
                 count = 1 if f.array is None else f.array
                 if count < 0:
                     count, pos = self._u32(pos)
@@ -260,7 +260,7 @@ def _extract(rows: NDArray[np.uint8], layout: Layout, path: str) -> NDArray[Any]
             return np.full(len(rows), np.nan)
         raise KeyError(f"no numeric field {path!r} in this message type")
     type_name = leaves[0].type
-    size, code, _ = _PRIM[type_name]
+    size, code, _ = PRIMITIVE_LAYOUT[type_name]
     dtype = np.dtype(("<" if layout.little_endian else ">") + code)
     if len(leaves) == 1:
         leaf = leaves[0]

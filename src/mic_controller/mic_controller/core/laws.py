@@ -204,6 +204,12 @@ class CooperativeController:
     # and each arm's effort clip bounds: kept between ticks.
     _body_key: list[object] | None = field(default=None, init=False, repr=False, compare=False)
     _body: BodyFrameDistribution | None = field(default=None, init=False, repr=False, compare=False)
+    _squeeze_key: tuple[SqueezeSetpoint, BodyFrameDistribution] | None = field(
+        default=None, init=False, repr=False, compare=False
+    )
+    _squeeze_cache: FloatArray = field(
+        default_factory=lambda: np.zeros(0), init=False, repr=False, compare=False
+    )
     _saturation: list[Saturation] = field(
         default_factory=list, init=False, repr=False, compare=False
     )
@@ -220,6 +226,20 @@ class CooperativeController:
     def reset(self) -> None:
         self.estimator.reset()
         self._accel_commanded_last = np.zeros(6)
+
+    def _squeeze_body(self, body: BodyFrameDistribution) -> FloatArray:
+        """F_int (Eq. 11) in the object's body frame, for the squeeze setpoint and the grasps
+        ``body`` was built for; solved again when either changes."""
+        key = (self.squeeze, body)
+        if (
+            self._squeeze_key is None
+            or self._squeeze_key[0] != key[0]
+            or self._squeeze_key[1] is not body
+        ):
+            r_body = np.array([g.r_com_to_grasp_body for g in self.grasps])
+            self._squeeze_cache = squeeze_wrenches(r_body, self.squeeze.pairs, self.squeeze.forces)
+            self._squeeze_key = key
+        return self._squeeze_cache
 
     def distribution(self, rotation: FloatArray) -> tuple[FloatArray, GraspDistribution]:
         """World-frame r_e(i) (n x 3) and the grasp distribution at object rotation ``rotation``."""
@@ -312,7 +332,10 @@ class CooperativeController:
             )
         F_e_req = dist.required_end_effector_wrenches(w_req)  # Eq. 11
         if self.squeeze.pairs:
-            F_int = squeeze_wrenches(position + r, self.squeeze.pairs, self.squeeze.forces)
+            if body is not None:  # the squeeze lines are fixed in the body: rotate them (Eq. 11)
+                F_int = (self._squeeze_body(body).reshape(-1, 3) @ rotation.T).reshape(6 * n)
+            else:
+                F_int = squeeze_wrenches(position + r, self.squeeze.pairs, self.squeeze.forces)
             F_e_int = dist.internal_wrenches(F_int)
             F_e_req = F_e_req + F_e_int
         else:

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mic_controller.core.validation import as_finite_array
+from mic_controller.core.validation import all_finite, as_finite_array
 
 
 def test_a_float64_array_of_the_right_shape_is_returned_as_it_is() -> None:
@@ -50,3 +50,10 @@ def test_non_finite_or_malformed_values_are_refused_naming_the_argument(
 ) -> None:
     with pytest.raises(ValueError, match=message):
         as_finite_array("x", value, shape)  # type: ignore[arg-type]
+
+
+def test_all_finite_checks_entry_by_entry_where_the_sum_overflows() -> None:
+    assert all_finite(np.array([1e308, 1e308]))  # the sum is inf, every entry is finite
+    assert not all_finite(np.array([1.0, np.nan]))
+    assert not all_finite(np.array([1e308, np.inf]))
+    assert all_finite(np.zeros(3))

@@ -57,7 +57,7 @@ from mic_controller.core.laws import (
 )
 from mic_controller.core.spatial import quaternion_from_rotation, rotation_from_quaternion
 from mic_controller.core.trajectory import RigidMotion, Trajectory
-from mic_controller.core.validation import sums_finite
+from mic_controller.core.validation import all_finite
 from mic_controller.ros_runtime import StartupError, run_node
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
 from mic_controller.wire import WireImage
@@ -93,10 +93,6 @@ class Counters:
 
     def refuse(self, topic: str) -> None:
         self.refused[topic] = self.refused.get(topic, 0) + 1
-
-
-def _all_finite(v: np.ndarray) -> bool:
-    return sums_finite(v) or bool(np.all(np.isfinite(v)))  # the sum overflows near 1e308
 
 
 _POSE_FIELDS = [f"position.{a}" for a in "xyz"] + [f"orientation.{a}" for a in "xyzw"]
@@ -450,7 +446,7 @@ class MicNode(Node):
 
     def _take_joints(self, stamp: int, position: np.ndarray, velocity: np.ndarray) -> bool:
         q, qdot = position[self._index], velocity[self._index]  # copies, in controller order
-        if not (_all_finite(q) and _all_finite(qdot)):
+        if not (all_finite(q) and all_finite(qdot)):
             self._refuse(topics.JOINT_STATES, "non-finite position or velocity", stamp)
             return False
         self._store(topics.JOINT_STATES, stamp, (q, qdot))
@@ -492,7 +488,7 @@ class MicNode(Node):
         except ValueError as exc:
             self._refuse(topics.OBJECT_ODOM, str(exc), stamp)
             return False
-        if not (_all_finite(pose) and _all_finite(body_twist)):
+        if not (all_finite(pose) and all_finite(body_twist)):
             self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist", stamp)
             return False
         # nav_msgs/Odometry: twist in child_frame_id (the object's body frame) -> world.
@@ -517,7 +513,7 @@ class MicNode(Node):
             take(image.stamp().get_ns(), image.wrench("wrench").copy())
 
         def take(stamp: int, w: np.ndarray) -> bool:
-            if not _all_finite(w):
+            if not all_finite(w):
                 self._refuse(topic, "non-finite wrench", stamp)
                 return False
             self._store(topic, stamp, w)

@@ -58,9 +58,9 @@ from mic_controller.core.trajectory import (
 from mic_controller.core.validation import (
     BoolArray,
     FloatArray,
+    all_finite,
     as_finite_array,
     parse_choice,
-    sums_finite,
 )
 
 _FLOAT64 = np.dtype(np.float64)
@@ -376,7 +376,7 @@ class CooperativeController:
                 if law is Law.MIC:  # the object's compliant response, at the grasp point
                     a_ee += _transport_twist(compliance, r[i])
             tau = arm.joint_efforts(arm_terms, self._task_wrench(arm, arm_terms, a_ee) + F_e_req[i])
-            if not (sums_finite(tau) or np.all(np.isfinite(tau))):
+            if not all_finite(tau):
                 raise NonFiniteEffortError(
                     f"arm {i}: the {law.value} law produced a non-finite effort {tau}"
                 )

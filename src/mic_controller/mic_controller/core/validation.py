@@ -31,6 +31,12 @@ def sums_finite(vector: FloatArray) -> bool:
     return math.isfinite(sum(vector.tolist()))
 
 
+def all_finite(vector: FloatArray) -> bool:
+    """Every entry of the 1-D float ``vector`` is finite: :func:`sums_finite`, checked entry
+    by entry only when the sum is not finite (it overflows near 1e308)."""
+    return sums_finite(vector) or bool(np.all(np.isfinite(vector)))
+
+
 def as_finite_array(
     name: str, value: ArrayLike, shape: tuple[int, ...] | None = None
 ) -> FloatArray:

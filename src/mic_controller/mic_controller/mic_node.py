@@ -41,7 +41,6 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -60,7 +59,7 @@ from mic_controller.core.trajectory import RigidMotion, Trajectory
 from mic_controller.core.validation import all_finite
 from mic_controller.ros_runtime import StartupError, run_node
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
-from mic_controller.wire import WireImage
+from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -391,26 +390,14 @@ class MicNode(Node):
         on_message: Callable[[Any], bool],
         on_image: Callable[[WireImage], None],
     ) -> Callable[[bytes], None]:
-        """A raw-subscription callback. A sample with the byte layout of the last accepted one
-        (same names, frame ids, lengths) is read in place (:class:`WireImage`); anything else is
-        deserialized and goes through every structural check (``on_message``, True when it
-        accepted the sample: its layout becomes the fast one). Values are checked either way."""
-        image: WireImage | None = None
-
-        def callback(data: bytes) -> None:
-            nonlocal image
-            if image is not None and image.load(data):
-                on_image(image)
-                return
-            try:
-                msg = deserialize_message(data, msg_type)
-            except Exception as exc:  # a publisher of another type on this name
-                self._refuse(topic, f"undecodable sample ({type(exc).__name__})")
-                return
-            if on_message(msg):
-                image = WireImage(msg)
-
-        return callback
+        """A raw-subscription callback for ``topic`` (:func:`raw_input_callback`); a sample
+        that does not deserialize is refused."""
+        return raw_input_callback(
+            msg_type,
+            on_message,
+            on_image,
+            lambda exc: self._refuse(topic, f"undecodable sample ({type(exc).__name__})"),
+        )
 
     def _on_joints(self, msg: JointState) -> bool:
         stamp = _stamp_ns(msg)

@@ -19,12 +19,12 @@ nothing about what a node accepts or refuses, only how fast.
 from __future__ import annotations
 
 import itertools
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from mic_controller.analysis.cdr import PRIMITIVE_LAYOUT, CdrDecoder, Leaf
 from mic_controller.recording.rosbag2_layout import message_definition
@@ -149,3 +149,34 @@ class StampView:
     def set_ns(self, stamp_ns: int) -> None:
         sec, nanosec = divmod(int(stamp_ns), 1_000_000_000)
         self._sec[0], self._nanosec[0] = sec, nanosec
+
+
+def raw_input_callback(
+    msg_type: type,
+    on_message: Callable[[Any], bool],
+    on_image: Callable[[WireImage], None],
+    on_undecodable: Callable[[Exception], None],
+) -> Callable[[bytes], None]:
+    """The callback of a raw subscription (``create_subscription(..., raw=True)``).
+
+    A sample with the byte layout of the last accepted one (same names, frame ids, lengths) is
+    read in place: ``on_image(image)``. Anything else is deserialized and goes through every
+    structural check: ``on_message(msg)``, True when it accepted the sample, whose layout then
+    becomes the fast one. Bytes that do not deserialize go to ``on_undecodable``. The values
+    are the callee's to check either way."""
+    image: WireImage | None = None
+
+    def callback(data: bytes) -> None:
+        nonlocal image
+        if image is not None and image.load(data):
+            on_image(image)
+            return
+        try:
+            msg = deserialize_message(data, msg_type)
+        except Exception as exc:  # a publisher of another type on this topic name
+            on_undecodable(exc)
+            return
+        if on_message(msg):
+            image = WireImage(msg)
+
+    return callback

@@ -44,7 +44,6 @@ from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
@@ -59,7 +58,7 @@ from mic_controller.ros_runtime import (
     shutdown,
 )
 from mic_controller.scenario import Scenario, ScenarioError, load_scenario
-from mic_controller.wire import WireImage
+from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
@@ -173,7 +172,16 @@ class SimNode(Node):
                 QOS,
             )
         self.create_subscription(
-            EffortCommand, topics.EFFORT_COMMAND, self._on_effort_command_bytes, QOS, raw=True
+            EffortCommand,
+            topics.EFFORT_COMMAND,
+            raw_input_callback(
+                EffortCommand,
+                self._on_effort_command,
+                self._on_effort_command_image,
+                self._on_undecodable_command,
+            ),
+            QOS,
+            raw=True,
         )
 
         self._last_error_wall: dict[str, float] = {}
@@ -186,8 +194,7 @@ class SimNode(Node):
             self.pub_contact,
         ]
         self._sensor_bytes: list[bytes] = []
-        self._command_image: WireImage | None = None  # the layout of the last good command
-        self._command_names: list[str] = []
+        self._command_names: list[str] = []  # of the last good command
         self._stamped_seen = False
         self._published_wall = 0.0
         self._periods: list[float] = []
@@ -241,29 +248,29 @@ class SimNode(Node):
 
         return callback
 
-    def _on_effort_command_bytes(self, data: bytes) -> None:
-        """Raw subscription: a command with the joint names (and count) of the last accepted
-        one is read in place; any other is deserialized first. The checks are the same."""
-        image = self._command_image
-        if image is not None and image.load(data):
-            self._take_command(
-                self._command_names, image.field("effort").copy(), image.stamp().get_ns()
-            )
-            return
-        try:
-            msg = deserialize_message(data, EffortCommand)
-        except Exception as exc:  # a publisher of another type on this topic name
-            self.commands.rejected += 1
-            self._throttled("undecodable", f"undecodable effort command ({type(exc).__name__})")
-            return
-        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+    # /mic/effort_command on a raw subscription (raw_input_callback): a command with the joint
+    # names (and count) of the last accepted one is read in place, any other is deserialized
+    # first; the checks are the same.
+    def _on_effort_command(self, msg: EffortCommand) -> bool:
         if not msg.joint_names:
             self.commands.rejected += 1
             self._throttled("empty", "effort command names no joints")
-            return
-        if self._take_command(list(msg.joint_names), msg.effort, stamp_ns):
-            self._command_image = WireImage(msg)
-            self._command_names = list(msg.joint_names)
+            return False
+        stamp_ns = msg.header.stamp.sec * 1_000_000_000 + msg.header.stamp.nanosec
+        names = list(msg.joint_names)
+        if not self._take_command(names, msg.effort, stamp_ns):
+            return False
+        self._command_names = names  # those of the layout read in place from now on
+        return True
+
+    def _on_effort_command_image(self, image: WireImage) -> None:
+        self._take_command(
+            self._command_names, image.field("effort").copy(), image.stamp().get_ns()
+        )
+
+    def _on_undecodable_command(self, exc: Exception) -> None:
+        self.commands.rejected += 1
+        self._throttled("undecodable", f"undecodable effort command ({type(exc).__name__})")
 
     def _take_command(self, names: list[str], effort: Any, stamp_ns: int) -> bool:
         try:

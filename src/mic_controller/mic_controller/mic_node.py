@@ -32,8 +32,6 @@ import numpy as np
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from rcl_interfaces.msg import (
-    FloatingPointRange,
-    ParameterDescriptor,
     ParameterType,
     SetParametersResult,
 )
@@ -57,7 +55,7 @@ from mic_controller.core.laws import (
 from mic_controller.core.spatial import quaternion_from_rotation, rotation_from_quaternion
 from mic_controller.core.trajectory import RigidMotion, Trajectory
 from mic_controller.core.validation import all_finite
-from mic_controller.ros_runtime import StartupError, run_node
+from mic_controller.ros_runtime import StartupError, declare_checked, run_node
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
 from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference
@@ -295,22 +293,7 @@ class MicNode(Node):
     def _declare(
         self, name: str, default: Any, description: str, minimum: float | None = None
     ) -> Any:
-        descriptor = ParameterDescriptor(description=description)
-        if minimum is not None:
-            descriptor.floating_point_range = [
-                FloatingPointRange(from_value=float(minimum), to_value=1e12, step=0.0)
-            ]
-        try:
-            value = self.declare_parameter(name, default, descriptor).value
-        except Exception as exc:  # rclpy raises several types for a mistyped or out-of-range value
-            raise StartupError(f"mic_node: parameter '{name}': {exc}") from None
-        if isinstance(default, float) and isinstance(value, int):
-            value = float(value)
-        if minimum is not None and (not np.isfinite(value) or value < minimum):
-            raise StartupError(
-                f"mic_node: parameter '{name}' must be >= {minimum:g}, got {value!r}"
-            )
-        return value
+        return declare_checked(self, name, default, description, minimum)
 
     def _gains(self, prefix: str, values: dict[str, Any]) -> ImpedanceGains:
         arrays = {}

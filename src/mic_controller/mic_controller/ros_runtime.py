@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import gc
+import math
 import signal
 import sys
 from collections.abc import Callable
@@ -10,6 +11,7 @@ from typing import Any
 
 import rclpy
 import rclpy.utilities
+from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
@@ -56,6 +58,29 @@ def shutdown(executor: Executor | None, node: Node | None) -> None:
         node.destroy_node()
     if rclpy.utilities.ok():
         rclpy.shutdown()
+
+
+def declare_checked(
+    node: Node, name: str, default: Any, description: str, minimum: float | None = None
+) -> Any:
+    """Declare parameter ``name`` of ``node``. A value of the wrong type, or one below
+    ``minimum`` (or not finite), raises StartupError naming it in one line, instead of
+    rclpy's traceback. An integer given for a float parameter is taken as a float."""
+    descriptor = ParameterDescriptor(description=description)
+    if minimum is not None and isinstance(default, float):
+        descriptor.floating_point_range = [
+            FloatingPointRange(from_value=float(minimum), to_value=1e12, step=0.0)
+        ]
+    who = node.get_name()
+    try:
+        value = node.declare_parameter(name, default, descriptor).value
+    except Exception as exc:  # rclpy raises several types for a mistyped or out-of-range value
+        raise StartupError(f"{who}: parameter '{name}': {exc}") from None
+    if isinstance(default, float) and isinstance(value, int):
+        value = float(value)
+    if minimum is not None and (not math.isfinite(value) or value < minimum):
+        raise StartupError(f"{who}: parameter '{name}' must be >= {minimum:g}, got {value!r}")
+    return value
 
 
 def freeze_startup_objects() -> None:

@@ -41,7 +41,6 @@ import rclpy.utilities
 from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import ParameterDescriptor
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rosgraph_msgs.msg import Clock
@@ -52,6 +51,7 @@ from mic_controller import topics
 from mic_controller.core.spatial import quaternion_from_rotation
 from mic_controller.ros_runtime import (
     StartupError,
+    declare_checked,
     freeze_startup_objects,
     init_ros,
     make_executor,
@@ -208,19 +208,7 @@ class SimNode(Node):
         )
 
     def _param(self, name: str, default: Any, description: str, minimum: int | None = None) -> Any:
-        """Declare a parameter; a value of the wrong type or below ``minimum`` stops the node
-        with one line naming it (StartupError), not with rclpy's traceback."""
-        try:
-            value = self.declare_parameter(
-                name, default, ParameterDescriptor(description=description)
-            ).value
-        except Exception as exc:  # rclpy raises several types for a mistyped value
-            raise StartupError(f"sim_node: parameter '{name}': {exc}") from None
-        if isinstance(default, float) and isinstance(value, int):
-            value = float(value)
-        if minimum is not None and value < minimum:
-            raise StartupError(f"sim_node: parameter '{name}' must be >= {minimum}, got {value}")
-        return value
+        return declare_checked(self, name, default, description, minimum)
 
     # ----------------------------------------------------------------- commands
     def _throttled(self, cause: str, message: str, rejected: bool = True) -> None:

@@ -404,6 +404,18 @@ def dual_arm_variant(tmp_path: Path, name: str, change: Any) -> Path:
     return path
 
 
+def played_variant(
+    procs: Processes, probe: TopicProbe, tmp_path: Path, name: str, change: Any
+) -> tuple[Scenario, PlayedSim, Proc]:
+    """mic_node on a :func:`dual_arm_variant`, connected to the test playing its simulator."""
+    path = dual_arm_variant(tmp_path, name, change)
+    scenario = load_scenario(path)
+    sim = PlayedSim(probe, scenario)
+    node = start_mic_node(procs, path)
+    sim.connect(node)
+    return scenario, sim, node
+
+
 def stretched_and_holding(data: dict[str, Any]) -> None:
     """Both iiwa fully stretched (all joints 0: straight up, a singularity), and the box held
     where their end-effectors then are: grasps, object and a held trajectory made consistent
@@ -445,11 +457,7 @@ def test_arms_at_their_stretched_singularity_get_damped_bounded_efforts(
     both arms, the law runs (no stale or rejected input, no non-finite output), and the damped
     inverse keeps the efforts bounded: finite, and -- at rest on the grasp, nothing to
     accelerate -- not even needing the effort limits (no clipping)."""
-    path = dual_arm_variant(tmp_path, "stretched", stretched_and_holding)
-    scenario = load_scenario(path)
-    sim = PlayedSim(probe, scenario)
-    node = start_mic_node(procs, path)
-    sim.connect(node)
+    scenario, sim, node = played_variant(procs, probe, tmp_path, "stretched", stretched_and_holding)
     at = run_ticks(sim, node, range(1, 201))
     near_q = np.zeros(14)
     near_q[[1, 8]] = 1e-3
@@ -519,11 +527,7 @@ def test_grasps_on_one_point_need_no_regularization_with_six_dof_grasps(
     one line or at one point: the grasp moments resist the moment about the line. Expected: no
     STATUS_GRASP_REGULARIZED, a small grasp_condition_number, the law running, efforts finite
     and within the limits (the arms' end-effectors are 0.15 m from these grasps: clipped)."""
-    path = dual_arm_variant(tmp_path, "coincident", coincident_grasps)
-    scenario = load_scenario(path)
-    sim = PlayedSim(probe, scenario)
-    node = start_mic_node(procs, path)
-    sim.connect(node)
+    scenario, sim, node = played_variant(procs, probe, tmp_path, "coincident", coincident_grasps)
     states = run_ticks(sim, node, range(1, 201))
     for s in states:
         assert not s.status & (MicState.STATUS_GRASP_REGULARIZED | NOT_THE_LAW), s.status
@@ -545,11 +549,9 @@ def test_an_ill_conditioned_grasp_is_regularized_and_the_efforts_stay_bounded(
     Expected: every tick reports STATUS_GRASP_REGULARIZED with grasp_regularization > 0 and
     grasp_condition_number > 1e8; the law runs (no stale, rejected or non-finite flags); the
     efforts stay finite and within the limits (clipped: the grasps are far from the hands)."""
-    path = dual_arm_variant(tmp_path, "far_collinear", far_collinear_grasps)
-    scenario = load_scenario(path)
-    sim = PlayedSim(probe, scenario)
-    node = start_mic_node(procs, path)
-    sim.connect(node)
+    scenario, sim, node = played_variant(
+        procs, probe, tmp_path, "far_collinear", far_collinear_grasps
+    )
     states = run_ticks(sim, node, range(1, 201))
     for s in states:
         assert s.status & MicState.STATUS_GRASP_REGULARIZED, s.status

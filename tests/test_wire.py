@@ -16,6 +16,7 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+from harness import TopicProbe
 from mic_controller.wire import WireImage
 from mic_msgs.msg import EffortCommand, MicState
 
@@ -112,3 +113,29 @@ def test_fields_that_are_not_back_to_back_are_refused_as_one_block() -> None:
     with pytest.raises(KeyError, match=r"no numeric field 'wrench\.force\.w'"):
         image.field("wrench.force.w")
     assert WireImage(Float64MultiArray(data=[1.0, 2.0])).field("data").tolist() == [1.0, 2.0]
+
+
+@pytest.mark.ros
+@pytest.mark.parametrize(
+    "prototype",
+    [
+        joint_state(),
+        JointState(name=["a"], position=[1.0], velocity=[2.0]),  # rclpy pads its bytes here
+        Float64MultiArray(data=[1.0, 2.0]),
+    ],
+    ids=["joint_state_14", "joint_state_1", "float64_multi_array"],
+)
+def test_what_a_typed_publisher_sends_is_read_in_place(
+    prototype: object, probe: TopicProbe
+) -> None:
+    """A DDS writer sends a message up to its last field; serialize_message may add slack
+    after it. An image takes both (a real robot's driver publishes typed messages)."""
+    kind = type(prototype)
+    received = probe.subscribe("/wire_test", kind, raw=True)
+    publisher = probe.publisher("/wire_test", kind)
+    assert probe.spin_until(lambda: (publisher.publish(prototype), bool(received))[1], 10.0)
+    image = WireImage(prototype)
+    wire_bytes = received[0]
+    assert image.size == len(wire_bytes) <= len(serialize_message(prototype))
+    assert image.load(wire_bytes) and image.load(serialize_message(prototype))
+    assert deserialize_message(image.tobytes(), kind) == prototype

@@ -11,7 +11,9 @@ bytes back through the views, without building a Python message.
 
 A received message is read through the views only if it has the prototype's length,
 representation (CDR, little endian), length prefixes and strings (names, frame ids), byte for
-byte: then its layout is the prototype's. Anything else -- other names, other lengths, another
+byte: then its layout is the prototype's. The length is where the last field ends, as a DDS
+writer sends the message; ``serialize_message`` (and so a raw publisher that sends its bytes)
+can add up to a few bytes of alignment slack after it, which are ignored. Anything else -- other names, other lengths, another
 endianness -- is left to the caller's full ``deserialize_message`` path, so the images change
 nothing about what a node accepts or refuses, only how fast.
 """
@@ -28,6 +30,10 @@ from rclpy.serialization import deserialize_message, serialize_message
 
 from mic_controller.analysis.cdr import PRIMITIVE_LAYOUT, CdrDecoder, Leaf
 from mic_controller.recording.rosbag2_layout import message_definition
+
+# Bytes after a message's last field that load() ignores: what serialize_message adds to
+# round its buffer up to 8 bytes (measured: 0-7; a DDS writer sends none).
+TRAILING_SLACK = 8
 
 
 def _size_code(type_name: str) -> tuple[int, str]:
@@ -59,6 +65,7 @@ class WireImage:
         layout = CdrDecoder(type_name, text).layout(data)
         if not layout.little_endian:  # pragma: no cover - rclpy serializes in host order
             raise ValueError(f"{type_name}: big-endian CDR is not supported")
+        data = data[: layout.end]  # without serialize_message's trailing slack
         self._buffer = bytearray(data)
         self._bytes = np.frombuffer(self._buffer, dtype=np.uint8)
         self._leaves: dict[str, Leaf] = layout.leaves
@@ -126,9 +133,9 @@ class WireImage:
     def load(self, data: bytes) -> bool:
         """Take ``data`` into the buffer if it has this image's layout and fixed bytes
         (then every view reads the received values); False leaves the buffer unchanged."""
-        if len(data) != self.size:
+        if not 0 <= len(data) - self.size <= TRAILING_SLACK:
             return False
-        incoming = np.frombuffer(data, dtype=np.uint8)
+        incoming = np.frombuffer(data, dtype=np.uint8, count=self.size)
         if not np.array_equal(incoming[self._fixed_index], self._fixed_bytes):
             return False
         self._bytes[:] = incoming

@@ -74,6 +74,9 @@ class Layout:
     strings: tuple[
         tuple[int, int], ...
     ] = ()  # (offset, size incl. the NUL) of every string's bytes
+    # Where the message's last field ends: its length as a DDS writer sends it. rclpy's
+    # serialize_message can return a few bytes more (uninitialized alignment slack).
+    end: int = 0
 
 
 class _Walker:
@@ -175,13 +178,14 @@ class CdrDecoder:
     def layout(self, data: bytes) -> Layout:
         """The byte layout of ``data`` (and of every message with the same length prefixes)."""
         walker = _Walker(self.specs, data, decode=False)
-        walker.walk(self.type_name, _HEADER, "")
+        _, end = walker.walk(self.type_name, _HEADER, "")
         return Layout(
             len(data),
             walker.leaves,
             tuple(walker.prefixes),
             walker.little,
             tuple(walker.strings),
+            end,
         )
 
     def table(self, messages: Sequence[bytes], fields: Sequence[str]) -> dict[str, NDArray[Any]]:

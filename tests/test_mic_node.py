@@ -18,7 +18,7 @@ from sensor_msgs.msg import JointState
 from harness import Proc, Processes, TopicProbe, executable_path
 from mic_controller import topics
 from mic_controller.scenario import load_scenario
-from mic_msgs.msg import EffortCommand, MicState, ObjectReference
+from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
 pytestmark = pytest.mark.ros
 MIC_NODE = executable_path("mic_controller", "mic_node")
@@ -32,12 +32,14 @@ def start_mic_node(procs: Processes, *params: str) -> Proc:
 
 
 class FakeSim:
-    """Publishes one consistent sensor sample per call, as sim_node would, from the test."""
+    """Publishes one consistent sensor sample per call, as sim_node would, from the test: on
+    the separate topics, or (``bundle``) as one /sim/sensors message."""
 
-    def __init__(self, probe: TopicProbe, scenario: str) -> None:
+    def __init__(self, probe: TopicProbe, scenario: str, bundle: bool = False) -> None:
         self.scenario = load_scenario(scenario)
         s = self.scenario
         self.probe = probe
+        self.bundle = probe.publisher(topics.SIM_SENSORS, SimSensors) if bundle else None
         self.joints = probe.publisher(topics.JOINT_STATES, JointState)
         self.odom = probe.publisher(topics.OBJECT_ODOM, Odometry)
         self.contact = probe.publisher(topics.CONTACT_WRENCH, WrenchStamped)
@@ -52,8 +54,14 @@ class FakeSim:
         msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(tick * 1_000_000, 1_000_000_000)
 
     def publish(
-        self, skip: tuple[str, ...] = (), q: np.ndarray | None = None, odom_tick: int | None = None
+        self,
+        skip: tuple[str, ...] = (),
+        q: np.ndarray | None = None,
+        odom_tick: int | None = None,
+        wrench: np.ndarray | None = None,
     ) -> int:
+        """The next tick's sample (``q`` [rad], ``wrench`` [N, N m] per arm (n_arms x 6), the
+        object at rest); the topics in ``skip`` are left out. Returns the tick."""
         tick = self.tick
         js = JointState(
             name=self.names,
@@ -61,14 +69,15 @@ class FakeSim:
             velocity=[0.0] * len(self.names),
         )
         self.stamp(js, tick)
-        if topics.JOINT_STATES not in skip:
-            self.joints.publish(js)
-        for arm, pub in self.wrench.items():
+        wrenches = {}
+        for i, arm in enumerate(self.wrench):
             w = WrenchStamped()
             w.header.frame_id = "world"
+            if wrench is not None:
+                f, m = w.wrench.force, w.wrench.torque
+                f.x, f.y, f.z, m.x, m.y, m.z = (float(v) for v in np.atleast_2d(wrench)[i])
             self.stamp(w, tick)
-            if topics.ft_wrench(arm) not in skip:
-                pub.publish(w)
+            wrenches[arm] = w
         o = Odometry()
         self.stamp(o, tick if odom_tick is None else odom_tick)
         o.header.frame_id, o.child_frame_id = "world", "object"
@@ -77,13 +86,29 @@ class FakeSim:
             float(v) for v in p
         )
         o.pose.pose.orientation.w = 1.0
-        if topics.OBJECT_ODOM not in skip:
-            self.odom.publish(o)
         c = WrenchStamped()
         c.header.frame_id = "world"
         self.stamp(c, tick)
-        if topics.CONTACT_WRENCH not in skip:
-            self.contact.publish(c)
+        if self.bundle is not None:
+            self.bundle.publish(
+                SimSensors(
+                    joint_states=js,
+                    arm_names=list(wrenches),
+                    wrist_wrenches=list(wrenches.values()),
+                    object_odom=o,
+                    contact_wrench=c,
+                )
+            )
+        else:
+            if topics.JOINT_STATES not in skip:
+                self.joints.publish(js)
+            for arm, w in wrenches.items():
+                if topics.ft_wrench(arm) not in skip:
+                    self.wrench[arm].publish(w)
+            if topics.OBJECT_ODOM not in skip:
+                self.odom.publish(o)
+            if topics.CONTACT_WRENCH not in skip:
+                self.contact.publish(c)
         self.tick += 1
         return tick
 
@@ -122,6 +147,10 @@ def connect(probe: TopicProbe, sim: FakeSim, node: Proc, commands: list[Any]) ->
         ),
         ("scenario:=no_such_world", "parameter 'scenario': unknown scenario 'no_such_world'"),
         ("law:=7", "parameter 'law'"),
+        (
+            "sensor_input:=bundle",
+            "parameter 'sensor_input' must be topics or sim_sensors, got 'bundle'",
+        ),
     ],
 )
 def test_a_bad_parameter_stops_mic_node_with_one_line_naming_it(
@@ -325,3 +354,95 @@ def test_a_republished_tick_is_answered_again(procs: Processes, probe: TopicProb
     sim.tick = tick
     sim.publish(skip=(topics.OBJECT_ODOM, topics.ft_wrench("arm"), topics.CONTACT_WRENCH))
     assert probe.spin_until(lambda: sum(stamp_ms(c) == tick for c in commands) >= 2, 20.0, [node])
+
+
+def test_sim_sensors_input_gives_the_efforts_the_separate_topics_give(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """The same 30 samples (two arms, joints and wrist wrenches varying), once on the separate
+    topics and once as /sim/sensors: bit for bit the same commands and law diagnostics."""
+    rng = np.random.default_rng(5)
+    scenario = load_scenario("dual_arm_box")
+    q0 = np.concatenate([a.initial_q for a in scenario.arms])
+    samples = [
+        (q0 + rng.normal(0.0, 0.01, q0.size), rng.normal(0.0, 5.0, (2, 6))) for _ in range(30)
+    ]
+    runs = []
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    states = probe.subscribe(topics.MIC_STATE, MicState)
+    for bundle in (False, True):
+        commands.clear()
+        # A generous sensor_timeout_s: the jump to tick 1000 must not make a topic stale.
+        params = ["scenario:=dual_arm_box", "sensor_timeout_s:=5.0"]
+        params += ["sensor_input:=sim_sensors"] if bundle else []
+        node = start_mic_node(procs, *params)
+        sim = FakeSim(probe, "dual_arm_box", bundle=bundle)
+        connect(probe, sim, node, commands)
+        states.clear()
+        sim.tick = 1000  # clear of the connecting ticks
+        for q, w in samples:
+            sim.publish(q=q, wrench=w)
+        assert probe.spin_until(lambda: len(commands) >= 30, 30.0, [node]), node.output()
+        probe.spin_until(lambda: len(states) >= 30, 5.0)
+        if bundle:
+            assert "sensors from /sim/sensors" in node.output()
+        runs.append(
+            (
+                [(stamp_ms(c), list(c.effort)) for c in commands],
+                [(stamp_ms(m), list(m.ee_wrench_measured), m.status) for m in states[-30:]],
+            )
+        )
+        procs.stop_all()
+        probe.spin_until(lambda: False, 0.3)
+    (separate, separate_states), (bundled, bundled_states) = runs
+    assert [t for t, _ in separate] == list(range(1000, 1030))
+    assert separate == bundled
+    assert separate_states == bundled_states
+    assert any(abs(e) > 1.0 for _, efforts in bundled for e in efforts)
+
+
+def test_a_sim_sensors_message_without_every_arm_is_refused_naming_the_arms(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=dual_arm_box", "sensor_input:=sim_sensors")
+    bundle = probe.publisher(topics.SIM_SENSORS, SimSensors)
+    one_arm = SimSensors(arm_names=["left"], wrist_wrenches=[WrenchStamped()])
+
+    def refused() -> bool:
+        bundle.publish(one_arm)
+        return "/sim/sensors: sample refused" in node.output()
+
+    assert probe.spin_until(refused, 30.0, [node]), node.output()
+    assert "need one wrench for each of ['left', 'right']" in node.output()
+    assert not commands and node.popen.poll() is None
+
+
+def test_no_command_leaves_before_the_awaited_subscriber_listens(
+    procs: Processes, probe: TopicProbe, rclpy_context: Any
+) -> None:
+    """wait_for_subscriber (mic_run: mic_record): ticks are held until that node subscribes to
+    /mic/effort_command and /mic/state, then the held tick is answered without a new sample."""
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof", "wait_for_subscriber:=late_listener")
+    sim = FakeSim(probe, "paper_1dof")
+    assert probe.spin_until(lambda: "no command before late_listener" in node.output(), 20.0)
+    inputs = [sim.joints, sim.odom, sim.contact, *sim.wrench.values()]
+    assert probe.spin_until(lambda: all(p.get_subscription_count() for p in inputs), 30.0)
+    for _ in range(10):
+        sim.publish()
+        probe.spin_until(lambda: False, 0.1)
+    assert not commands, "commanded before the awaited subscriber listened"
+    listener = TopicProbe(rclpy_context, "late_listener")
+    try:
+        heard = listener.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+        listener.subscribe(topics.MIC_STATE, MicState)
+        assert probe.spin_until(
+            lambda: (listener.spin_until(lambda: bool(heard), 0.01), bool(commands))[1],
+            20.0,
+            [node],
+        ), node.output()
+        assert stamp_ms(commands[0]) == sim.tick - 1  # the held (newest) tick
+        assert "late_listener subscribes to /mic/effort_command and /mic/state" in node.output()
+    finally:
+        listener.close()

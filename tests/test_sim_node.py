@@ -20,7 +20,7 @@ from std_msgs.msg import Float64MultiArray
 from harness import HELPERS, REPO, Proc, Processes, TopicProbe, executable_path
 from mic_controller import topics
 from mic_controller.scenario import read_yaml
-from mic_msgs.msg import EffortCommand, SimStatus
+from mic_msgs.msg import EffortCommand, SimSensors, SimStatus
 
 pytestmark = pytest.mark.ros
 SIM = executable_path("mic_sim_bridge", "sim_node")
@@ -180,6 +180,53 @@ def test_gravity_compensation_keeps_the_dual_arm_box_still(
     q0, q1 = np.array(joints[0].position), np.array(joints[-1].position)
     assert np.abs(q1 - q0).max() < 2e-3, f"joints drifted {np.abs(q1 - q0).max()} rad"
     assert len(joints[0].name) == 14 and joints[0].name[0] == "left_lbr_iiwa_joint_1"
+
+
+def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """/sim/sensors holds, part for part, what the separate topics carry for the same tick."""
+    bundles = probe.subscribe(topics.SIM_SENSORS, SimSensors)
+    joints = probe.subscribe(topics.JOINT_STATES, JointState)
+    wrenches = {
+        arm: probe.subscribe(topics.ft_wrench(arm), WrenchStamped) for arm in ("left", "right")
+    }
+    odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
+    contact = probe.subscribe(topics.CONTACT_WRENCH, WrenchStamped)
+    sim = start_sim(procs, "dual_arm_box", "max_ticks:=100", probe=probe)
+    echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
+    assert probe.spin_until(
+        lambda: (
+            all(m and stamp_s(m[-1]) >= 0.1 for m in (joints, odom, contact, *wrenches.values()))
+            and bundles
+            and stamp_s(bundles[-1].joint_states) >= 0.1
+        ),
+        60.0,
+        [sim, echo],
+    ), sim.output()[-2000:]
+
+    def by_stamp(msgs: list[Any]) -> dict[float, Any]:
+        return {stamp_s(m): m for m in msgs}
+
+    separate = {
+        "joints": by_stamp(joints),
+        "odom": by_stamp(odom),
+        "contact": by_stamp(contact),
+        **{arm: by_stamp(w) for arm, w in wrenches.items()},
+    }
+    compared = 0
+    for b in bundles:
+        t = stamp_s(b.joint_states)
+        assert list(b.arm_names) == ["left", "right"]
+        assert b.joint_states == separate["joints"][t]
+        assert b.object_odom == separate["odom"][t]
+        assert b.contact_wrench == separate["contact"][t]
+        for arm, w in zip(b.arm_names, b.wrist_wrenches, strict=True):
+            assert w == separate[arm][t]
+        compared += 1
+    assert compared >= 100
+    moving = [b.joint_states.velocity[0] for b in bundles]
+    assert max(moving) != min(moving)  # the values change from tick to tick
 
 
 def test_two_lockstep_runs_give_bitwise_identical_sensor_streams(

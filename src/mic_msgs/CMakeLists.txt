@@ -6,13 +6,16 @@ find_package(rosidl_default_generators REQUIRED)
 find_package(builtin_interfaces REQUIRED)
 find_package(std_msgs REQUIRED)
 find_package(geometry_msgs REQUIRED)
+find_package(sensor_msgs REQUIRED)
+find_package(nav_msgs REQUIRED)
 
 rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/MicState.msg"
   "msg/ObjectReference.msg"
   "msg/EffortCommand.msg"
   "msg/SimStatus.msg"
-  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs
+  "msg/SimSensors.msg"
+  DEPENDENCIES builtin_interfaces std_msgs geometry_msgs sensor_msgs nav_msgs
 )
 
 ament_export_dependencies(rosidl_default_runtime)

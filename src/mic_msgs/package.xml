@@ -3,7 +3,7 @@
 <package format="3">
   <name>mic_msgs</name>
   <version>0.1.0</version>
-  <description>Interfaces of the Multiple Impedance Control suite: per-tick controller diagnostics and the object reference.</description>
+  <description>Interfaces of the Multiple Impedance Control suite: per-tick controller diagnostics, the object reference, the stamped effort command, the bridge status and its one-message sensor tick.</description>
   <maintainer email="mic-suite@example.org">MIC suite maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -13,6 +13,8 @@
   <depend>builtin_interfaces</depend>
   <depend>std_msgs</depend>
   <depend>geometry_msgs</depend>
+  <depend>sensor_msgs</depend>
+  <depend>nav_msgs</depend>
 
   <exec_depend>rosidl_default_runtime</exec_depend>
 

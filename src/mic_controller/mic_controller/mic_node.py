@@ -11,7 +11,9 @@ Each tick: the latest /joint_states, /<arm>/ft_sensor/wrench, /object/odom (and
 /<arm>/effort_controller/commands and /mic/effort_command (stamped with the sensor time it
 answers), diagnostics on /mic/state. With ``tick_source: sensors`` a tick runs as soon as every
 required topic has delivered the sample of a new time stamp (lockstep with the simulator);
-with ``tick_source: timer`` a timer at ``control_rate_hz`` uses the newest samples.
+with ``tick_source: timer`` a timer at ``control_rate_hz`` uses the newest samples. With
+``sensor_input: sim_sensors`` those sensor values come from the simulation bridge's
+/sim/sensors instead, one message per tick with the same contracts and the same checks.
 
 Safety: an input with NaN/Inf, wrong lengths, unknown joint names or a zero quaternion is
 refused and counted; the law never runs on data older than ``sensor_timeout_s`` (sensor time)
@@ -39,6 +41,7 @@ from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
@@ -58,7 +61,7 @@ from mic_controller.core.validation import all_finite
 from mic_controller.ros_runtime import StartupError, declare_checked, run_node
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
 from mic_controller.wire import WireImage, raw_input_callback
-from mic_msgs.msg import EffortCommand, MicState, ObjectReference
+from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 GAIN_NAMES = ("m_des", "k_d", "k_p")
@@ -179,6 +182,24 @@ class MicNode(Node):
         self.publish_per_arm = self._declare(
             "publish_per_arm", True, "also publish /<arm>/effort_controller/commands"
         )
+        self.sensor_input = self._declare(
+            "sensor_input",
+            "topics",
+            "topics: /joint_states, the wrist wrenches and /object/odom, as real hardware "
+            "publishes them; sim_sensors: the simulation bridge's one-message tick "
+            "(/sim/sensors), the same values in one message instead of 3 + n_arms",
+        )
+        self.wait_for_subscriber = self._declare(
+            "wait_for_subscriber",
+            "",
+            "a node name: send no command until that node subscribes to /mic/effort_command "
+            "and /mic/state (mic_run: mic_record, so that the recording holds every command "
+            "from the first)",
+        )
+        if self.sensor_input not in ("topics", "sim_sensors"):
+            raise StartupError(
+                f"mic_node: parameter 'sensor_input' must be topics or sim_sensors, got {self.sensor_input!r}"
+            )
         if law not in LAWS:
             raise StartupError(
                 f"mic_node: parameter 'law' must be one of {', '.join(LAWS)}, got {law!r}"
@@ -242,29 +263,50 @@ class MicNode(Node):
         self._warned: set[str] = set()
         self._commanding = True
         self._law_interrupted = False
+        self._gate_open = not self.wait_for_subscriber
 
         # The per-tick inputs on raw subscriptions, read in place (see _raw_input).
-        self.create_subscription(
-            JointState,
-            topics.JOINT_STATES,
-            self._raw_input(
-                topics.JOINT_STATES, JointState, self._on_joints, self._on_joints_image
-            ),
-            QOS,
-            raw=True,
-        )
-        self.create_subscription(
-            Odometry,
-            topics.OBJECT_ODOM,
-            self._raw_input(topics.OBJECT_ODOM, Odometry, self._on_odom, self._on_odom_image),
-            QOS,
-            raw=True,
-        )
         wrench_topics = [topics.ft_wrench(arm) for arm in self.arm_names]
         if self.needs_contact:
             wrench_topics.append(topics.CONTACT_WRENCH)
-        for topic in wrench_topics:
-            self.create_subscription(WrenchStamped, topic, self._wrench_input(topic), QOS, raw=True)
+        self._wrench_takers = {topic: self._wrench_handlers(topic) for topic in wrench_topics}
+        if self.sensor_input == "sim_sensors":
+            self._sensors_views: tuple[WireImage, list[Any]] | None = None
+            self.create_subscription(
+                SimSensors,
+                topics.SIM_SENSORS,
+                self._raw_input(
+                    topics.SIM_SENSORS, SimSensors, self._on_sensors, self._on_sensors_image
+                ),
+                QOS,
+                raw=True,
+            )
+        else:
+            self.create_subscription(
+                JointState,
+                topics.JOINT_STATES,
+                self._raw_input(
+                    topics.JOINT_STATES, JointState, self._on_joints, self._on_joints_image
+                ),
+                QOS,
+                raw=True,
+            )
+            self.create_subscription(
+                Odometry,
+                topics.OBJECT_ODOM,
+                self._raw_input(topics.OBJECT_ODOM, Odometry, self._on_odom, self._on_odom_image),
+                QOS,
+                raw=True,
+            )
+            for topic in wrench_topics:
+                on_message, on_image, _ = self._wrench_takers[topic]
+                self.create_subscription(
+                    WrenchStamped,
+                    topic,
+                    self._raw_input(topic, WrenchStamped, on_message, on_image),
+                    QOS,
+                    raw=True,
+                )
         self.create_subscription(ObjectReference, topics.OBJECT_REFERENCE, self._on_reference, QOS)
         self.pub_arm = [
             self.create_publisher(Float64MultiArray, topics.effort_commands(a), QOS)
@@ -286,7 +328,13 @@ class MicNode(Node):
         self.create_timer(0.1, self._check_liveness, clock=Clock(clock_type=ClockType.STEADY_TIME))
         self.get_logger().info(
             f"scenario {scenario.name}: law {self.law}, estimator {self.estimator}, {len(self.arm_names)} arm(s) "
-            f"({', '.join(self.arm_names)}), ticks from {self.tick_source}"
+            f"({', '.join(self.arm_names)}), ticks from {self.tick_source}; sensors from "
+            f"{'/sim/sensors' if self.sensor_input == 'sim_sensors' else 'the separate topics'}"
+            + (
+                f"; no command before {self.wait_for_subscriber} subscribes to its outputs"
+                if self.wait_for_subscriber
+                else ""
+            )
         )
 
     # ----------------------------------------------------------------- parameters
@@ -466,7 +514,16 @@ class MicNode(Node):
         self._store(topics.OBJECT_ODOM, stamp, ObjectState(pose[:3].copy(), rotation, twist))
         return True
 
-    def _wrench_input(self, topic: str) -> Callable[[bytes], None]:
+    def _wrench_handlers(
+        self, topic: str
+    ) -> tuple[
+        Callable[[WrenchStamped], bool],
+        Callable[[WireImage], None],
+        Callable[[int, np.ndarray], bool],
+    ]:
+        """For the wrench topic ``topic``: (take a message, take an image of one, take a
+        stamp [ns] and a wrench), each checking what it is given."""
+
         def on_message(msg: WrenchStamped) -> bool:
             if msg.header.frame_id not in ("", topics.WORLD_FRAME):
                 self._refuse(
@@ -489,7 +546,64 @@ class MicNode(Node):
             self._store(topic, stamp, w)
             return True
 
-        return self._raw_input(topic, WrenchStamped, on_message, on_image)
+        return on_message, on_image, take
+
+    # /sim/sensors (sensor_input:=sim_sensors): the parts go through the checks of their own
+    # topics, in the order of the separate topics' callbacks, /joint_states (which completes
+    # the tick) last.
+    def _on_sensors(self, msg: SimSensors) -> bool:
+        arms = list(msg.arm_names)
+        missing = [a for a in self.arm_names if a not in arms]
+        stamp = _stamp_ns(msg.joint_states)
+        if missing or len(arms) != len(msg.wrist_wrenches):
+            self._refuse(
+                topics.SIM_SENSORS,
+                f"arm_names {arms} with {len(msg.wrist_wrenches)} wrist wrenches: "
+                f"need one wrench for each of {self.arm_names}",
+                stamp,
+            )
+            return False
+        accepted = True
+        for arm in self.arm_names:
+            on_message, _, _ = self._wrench_takers[topics.ft_wrench(arm)]
+            accepted = on_message(msg.wrist_wrenches[arms.index(arm)]) and accepted
+        accepted = self._on_odom(msg.object_odom) and accepted
+        if self.needs_contact:
+            on_message, _, _ = self._wrench_takers[topics.CONTACT_WRENCH]
+            accepted = on_message(msg.contact_wrench) and accepted
+        return self._on_joints(msg.joint_states) and accepted
+
+    def _on_sensors_image(self, image: WireImage) -> None:
+        if self._sensors_views is None or self._sensors_views[0] is not image:
+            self._sensors_views = (image, self._sensor_readers(image))
+        for read in self._sensors_views[1]:
+            read()
+
+    def _sensor_readers(self, image: WireImage) -> list[Callable[[], object]]:
+        """For a /sim/sensors image of an accepted layout: a reader per part that takes it
+        from the views (and checks its values), in take order."""
+        arms = list(deserialize_message(image.tobytes(), SimSensors).arm_names)  # its order
+
+        def wrench_reader(topic: str, at: str) -> Callable[[], object]:
+            _, _, take = self._wrench_takers[topic]
+            stamp, view = image.stamp(f"{at}header.stamp"), image.wrench(f"{at}wrench")
+            return lambda: take(stamp.get_ns(), view.copy())
+
+        readers = [
+            wrench_reader(topics.ft_wrench(arm), f"wrist_wrenches[{arms.index(arm)}].")
+            for arm in self.arm_names
+        ]
+        odom_stamp = image.stamp("object_odom.header.stamp")
+        pose = image.block([f"object_odom.pose.pose.{f}" for f in _POSE_FIELDS])
+        twist = image.block([f"object_odom.twist.twist.{f}" for f in _TWIST_FIELDS])
+        readers.append(lambda: self._take_odom(odom_stamp.get_ns(), pose, twist))
+        if self.needs_contact:
+            readers.append(wrench_reader(topics.CONTACT_WRENCH, "contact_wrench."))
+        js_stamp = image.stamp("joint_states.header.stamp")
+        position = image.field("joint_states.position")
+        velocity = image.field("joint_states.velocity")
+        readers.append(lambda: self._take_joints(js_stamp.get_ns(), position, velocity))
+        return readers
 
     def _on_reference(self, msg: ObjectReference) -> None:
         p = msg.pose
@@ -560,6 +674,8 @@ class MicNode(Node):
         stamp = self.latest[topics.JOINT_STATES].stamp_ns
         if stamp <= self._last_tick_ns:
             return
+        if not self._gate_open and not self._subscriber_is_listening():
+            return
         if all(stamp in (s.stamp_ns, s.refused_stamp_ns) for s in self.latest.values()):
             self._tick(stamp)
             return
@@ -570,10 +686,29 @@ class MicNode(Node):
 
     def _on_timer(self) -> None:
         stamp = self.latest[topics.JOINT_STATES].stamp_ns
-        if stamp > self._last_tick_ns:
+        if stamp > self._last_tick_ns and (self._gate_open or self._subscriber_is_listening()):
             self._tick(stamp)
 
+    def _subscriber_is_listening(self) -> bool:
+        """``wait_for_subscriber`` subscribes to both outputs, and each publisher has matched
+        every subscription the graph shows (so the first command reaches it). Then the gate
+        stays open."""
+        for pub in (self.pub_cmd, self.pub_state):
+            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+            if not any(info.node_name == self.wait_for_subscriber for info in infos):
+                return False
+            if pub.get_subscription_count() < len(infos):
+                return False
+        self._gate_open = True
+        self.get_logger().info(
+            f"{self.wait_for_subscriber} subscribes to {topics.EFFORT_COMMAND} and "
+            f"{topics.MIC_STATE}: commanding"
+        )
+        return True
+
     def _check_liveness(self) -> None:
+        if not self._gate_open and self.tick_source == "sensors":
+            self._maybe_tick()  # the held sample, once the subscriber listens
         joints = self.latest[topics.JOINT_STATES]
         if joints.received_wall < 0.0:
             return

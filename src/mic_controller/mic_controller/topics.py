@@ -8,6 +8,7 @@
 | /object/odom                         | nav_msgs/Odometry             | pose of the object's centre of mass in header.frame_id ("world"); twist in child_frame_id ("object", body frame) as ROS specifies |
 | /sim/contact_wrench                  | geometry_msgs/WrenchStamped   | ground truth: the obstacle's contact wrench ON the object, referred to its centre of mass, world frame |
 | /sim/status                          | mic_msgs/SimStatus            | bridge health: watchdog, command counts, real-time jitter |
+| /sim/sensors                         | mic_msgs/SimSensors           | the four sensor topics above of one tick in one message, published first (lockstep fast path: mic_node sensor_input:=sim_sensors) |
 | /<arm>/effort_controller/commands    | std_msgs/Float64MultiArray    | joint efforts in the arm's joint order (ros2_control JointGroupEffortController) |
 | /mic/effort_command                  | mic_msgs/EffortCommand        | the same efforts for all arms, stamped with the /joint_states stamp they answer (lockstep) |
 | /mic/state                           | mic_msgs/MicState             | controller diagnostics per tick |
@@ -21,6 +22,7 @@ JOINT_STATES = "/joint_states"
 OBJECT_ODOM = "/object/odom"
 CONTACT_WRENCH = "/sim/contact_wrench"
 SIM_STATUS = "/sim/status"
+SIM_SENSORS = "/sim/sensors"
 EFFORT_COMMAND = "/mic/effort_command"
 MIC_STATE = "/mic/state"
 OBJECT_REFERENCE = "/mic/object_reference"

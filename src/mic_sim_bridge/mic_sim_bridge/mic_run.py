@@ -264,17 +264,18 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
-def wait_for_recorder(node: Any, run: Run, deadline: float) -> None:
+def wait_for_recorder(node: Any, run: Run, deadline: float, scenario: Scenario) -> None:
     """Until mic_record subscribes to every sensor topic (so that no tick goes unrecorded)."""
+    expected = (*SENSOR_TOPICS, *(topics.ft_wrench(a.name) for a in scenario.arms))
     while time.monotonic() < deadline:
         subscribed = [
             t
-            for t in SENSOR_TOPICS
+            for t in expected
             if any(
                 info.node_name == "mic_record" for info in node.get_subscriptions_info_by_topic(t)
             )
         ]
-        if len(subscribed) == len(SENSOR_TOPICS):
+        if len(subscribed) == len(expected):
             return
         failed = run.failed_child()
         if failed is not None:
@@ -396,6 +397,9 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     mcap,
                     "--scenario",
                     scenario.name,
+                    # /sim/sensors repeats the separate sensor topics (recorded) tick by tick.
+                    "--exclude",
+                    f"^{topics.SIM_SENSORS}$",
                 ],
                 recorder_cpus,
             )
@@ -417,7 +421,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 ],
                 pair_cpus,
             )
-            wait_for_recorder(node, run, deadline)
+            wait_for_recorder(node, run, deadline, scenario)
             mic_args = [
                 "-p",
                 f"scenario:={scenario_file}",
@@ -434,6 +438,9 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 # Lockstep takes the stamped /mic/effort_command; the per-arm topics (the
                 # ros2_control interface real hardware listens on) would only add traffic.
                 mic_args += ["-p", "publish_per_arm:=false"]
+            # One sensor message per tick (/sim/sensors) instead of 3 + n_arms; and no first
+            # command before the recorder is matched to mic_node's outputs (lockstep: no tick).
+            mic_args += ["-p", "sensor_input:=sim_sensors", "-p", "wait_for_subscriber:=mic_record"]
             run.start(
                 "mic_node",
                 [executable("mic_controller", "mic_node"), "--ros-args", *mic_args],

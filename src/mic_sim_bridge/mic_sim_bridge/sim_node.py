@@ -59,7 +59,7 @@ from mic_controller.ros_runtime import (
 )
 from mic_controller.scenario import Scenario, ScenarioError, load_scenario
 from mic_controller.wire import WireImage, raw_input_callback
-from mic_msgs.msg import EffortCommand, SimStatus
+from mic_msgs.msg import EffortCommand, SimSensors, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
 from mic_sim_bridge.sensors import SensorNoise
@@ -156,6 +156,7 @@ class SimNode(Node):
         self.joint_names = [n for _, names, _ in arms for n in names]
 
         self.pub_clock = self.create_publisher(Clock, topics.CLOCK, QOS)
+        self.pub_sensors = self.create_publisher(SimSensors, topics.SIM_SENSORS, QOS)
         self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, QOS)
         self.pub_wrench = [
             self.create_publisher(WrenchStamped, topics.ft_wrench(a.name), QOS)
@@ -186,8 +187,9 @@ class SimNode(Node):
 
         self._last_error_wall: dict[str, float] = {}
         self._sensor_tick = -1
-        self._sensors = SensorImages(self.joint_names, len(self.scenario.arms))
-        self._sensor_publishers = [  # after /clock
+        self._sensors = SensorImages(self.joint_names, [a.name for a in self.scenario.arms])
+        self._sensor_publishers = [  # in SensorImages.images order, /clock (the second) apart
+            self.pub_sensors,
             self.pub_joints,
             *self.pub_wrench,
             self.pub_odom,
@@ -283,9 +285,13 @@ class SimNode(Node):
                 self.now_ns(), self.noise.apply(self.plant.measure())
             )
             self._sensor_tick = self.tick
+        # /sim/sensors first: a lockstep controller waits for it alone, and the separate
+        # topics go out while it computes.
+        bundle, clock, *separate = self._sensor_bytes
+        self.pub_sensors.publish(bundle)
         if self.tick % self.clock_period == 0:
-            self.pub_clock.publish(self._sensor_bytes[0])
-        for publisher, data in zip(self._sensor_publishers, self._sensor_bytes[1:], strict=True):
+            self.pub_clock.publish(clock)
+        for publisher, data in zip(self._sensor_publishers[1:], separate, strict=True):
             publisher.publish(data)
         self._published_wall = time.monotonic()
 
@@ -344,53 +350,110 @@ class SimNode(Node):
         return self.tick >= limit
 
 
+class _SensorViews:
+    """The views of one tick's sensor values in serialized messages: a JointState, one
+    WrenchStamped per arm, an Odometry and a WrenchStamped, at ``prefix[part]`` in their image
+    (empty prefixes: each part is a message of its own)."""
+
+    def __init__(
+        self,
+        joints: WireImage,
+        wrenches: list[WireImage],
+        odom: WireImage,
+        contact: WireImage,
+        prefix: dict[str, str],
+    ) -> None:
+        j, w, o, c = (prefix.get(k, "") for k in ("joints", "wrenches", "odom", "contact"))
+        self.stamps = [
+            joints.stamp(f"{j}header.stamp"),
+            odom.stamp(f"{o}header.stamp"),
+            contact.stamp(f"{c}header.stamp"),
+        ]
+        self.q, self.qdot, self.effort = (
+            joints.field(f"{j}{f}") for f in ("position", "velocity", "effort")
+        )
+        self.wrenches = []
+        for i, image in enumerate(wrenches):
+            at = w.format(i)
+            self.stamps.append(image.stamp(f"{at}header.stamp"))
+            self.wrenches.append(image.wrench(f"{at}wrench"))
+        self.pose = odom.block(
+            [f"{o}pose.pose.position.{a}" for a in "xyz"]
+            + [f"{o}pose.pose.orientation.{a}" for a in "xyzw"]
+        )
+        self.twist = odom.block(
+            [f"{o}twist.twist.{p}.{a}" for p in ("linear", "angular") for a in "xyz"]
+        )
+        self.contact = contact.wrench(f"{c}wrench")
+
+
 class SensorImages:
     """The sensor messages of a tick, kept serialized (:mod:`mic_controller.wire`): each tick
     writes the measurement into their fields and publishes their bytes, in this order:
-    /clock, /joint_states, the wrist wrenches (arm order), /object/odom, /sim/contact_wrench."""
+    /sim/sensors (all of them in one), /clock, /joint_states, the wrist wrenches (arm order),
+    /object/odom, /sim/contact_wrench."""
 
-    def __init__(self, joint_names: list[str], arms: int) -> None:
-        n = len(joint_names)
+    def __init__(self, joint_names: list[str], arm_names: list[str]) -> None:
+        n, arms = len(joint_names), len(arm_names)
         self.clock = WireImage(Clock())
         js = JointState(name=joint_names, position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
-        self.joints = WireImage(js)
         world = Header(frame_id=topics.WORLD_FRAME)
+        odom = Odometry(header=world, child_frame_id=topics.OBJECT_FRAME)
+        self.joints = WireImage(js)
         self.wrenches = [WireImage(WrenchStamped(header=world)) for _ in range(arms)]
-        self.odom = WireImage(Odometry(header=world, child_frame_id=topics.OBJECT_FRAME))
+        self.odom = WireImage(odom)
         self.contact = WireImage(WrenchStamped(header=world))
-        self.images = [self.clock, self.joints, *self.wrenches, self.odom, self.contact]
-        self._stamps = [self.clock.stamp("clock")] + [im.stamp() for im in self.images[1:]]
-        self._q, self._qdot, self._effort = (
-            self.joints.field(f) for f in ("position", "velocity", "effort")
+        self.bundle = WireImage(
+            SimSensors(
+                joint_states=js,
+                arm_names=arm_names,
+                wrist_wrenches=[WrenchStamped(header=world) for _ in range(arms)],
+                object_odom=odom,
+                contact_wrench=WrenchStamped(header=world),
+            )
         )
-        self._wrench_views = [im.wrench("wrench") for im in self.wrenches]
-        self._pose = self.odom.block(
-            [f"pose.pose.position.{a}" for a in "xyz"]
-            + [f"pose.pose.orientation.{a}" for a in "xyzw"]
-        )
-        self._twist = self.odom.block(
-            [f"twist.twist.{p}.{a}" for p in ("linear", "angular") for a in "xyz"]
-        )
-        self._contact = self.contact.wrench("wrench")
+        b = self.bundle
+        self.images = [b, self.clock, self.joints, *self.wrenches, self.odom, self.contact]
+        self._clock = self.clock.stamp("clock")
+        self._views = [
+            _SensorViews(self.joints, self.wrenches, self.odom, self.contact, {}),
+            _SensorViews(
+                b,
+                [b] * arms,
+                b,
+                b,
+                {
+                    "joints": "joint_states.",
+                    "wrenches": "wrist_wrenches[{}].",
+                    "odom": "object_odom.",
+                    "contact": "contact_wrench.",
+                },
+            ),
+        ]
 
     def fill(self, stamp_ns: int, m: Measurement) -> list[bytes]:
         """Write measurement ``m`` at sim time ``stamp_ns``; the messages' bytes."""
-        for stamp in self._stamps:
-            stamp.set_ns(stamp_ns)
-        offset = 0
-        for arm, wrench in zip(m.arms, self._wrench_views, strict=True):
-            k = len(arm.q)
-            self._q[offset : offset + k] = arm.q
-            self._qdot[offset : offset + k] = arm.qdot
-            self._effort[offset : offset + k] = arm.effort
-            offset += k
-            wrench[:] = arm.wrench_on_object
-        self._pose[:3] = m.object_position
-        self._pose[3:] = quaternion_from_rotation(m.object_rotation)
+        self._clock.set_ns(stamp_ns)
+        quaternion = quaternion_from_rotation(m.object_rotation)
         # ROS: the twist is in child_frame_id, the object's body frame.
-        self._twist[:3] = m.object_rotation.T @ m.object_twist[:3]
-        self._twist[3:] = m.object_rotation.T @ m.object_twist[3:]
-        self._contact[:] = m.contact_wrench
+        body_twist = np.concatenate(
+            [m.object_rotation.T @ m.object_twist[:3], m.object_rotation.T @ m.object_twist[3:]]
+        )
+        for v in self._views:
+            for stamp in v.stamps:
+                stamp.set_ns(stamp_ns)
+            offset = 0
+            for arm, wrench in zip(m.arms, v.wrenches, strict=True):
+                k = len(arm.q)
+                v.q[offset : offset + k] = arm.q
+                v.qdot[offset : offset + k] = arm.qdot
+                v.effort[offset : offset + k] = arm.effort
+                offset += k
+                wrench[:] = arm.wrench_on_object
+            v.pose[:3] = m.object_position
+            v.pose[3:] = quaternion
+            v.twist[:] = body_twist
+            v.contact[:] = m.contact_wrench
         return [im.tobytes() for im in self.images]
 
 

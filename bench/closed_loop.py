@@ -6,8 +6,11 @@
    plant stepped alone in this process (the floor) -- both scenarios.
 2. The full three-process loop (sim_node + mic_node + mic_record through mic_run, lockstep), its
    real-time factor, against the same scenario and controller code closed in one process.
-3. Sensor-to-command latency of that loop (from its recording) against the round trip of a bare
-   rclpy ping-pong of a /joint_states-sized message.
+3. Sensor-to-command latency of that loop, as the bridge measures it (from the first sensor
+   message of a tick leaving to the command answering it arriving; sim_node's timing report),
+   against the round trip of a bare rclpy ping-pong of a /joint_states-sized message. The
+   recording's figure (command reception minus /joint_states reception at the recorder) is
+   printed beside it.
 4. Real-time mode: ticks late and tick jitter (from /sim/status), and the resident memory of
    each process at the start and the end of the run.
 Figures are printed next to their floors and as ratios; nothing is asserted.
@@ -146,6 +149,12 @@ def inprocess_rtf(scenario_name: str, seconds: float) -> float:
     return seconds / result.wall_s
 
 
+def sim_report(out: Path) -> dict[str, Any]:
+    """sim_node's timing report (sim_timing.json) of the mic_run in ``out``; {} if none."""
+    report_file = next(out.glob("*/sim_timing.json"), None)
+    return json.loads(report_file.read_text()) if report_file else {}
+
+
 def mic_run(
     scenario: str, seconds: float, out: Path, *extra: str
 ) -> tuple[float, dict[str, Any], dict[str, list[int]]]:
@@ -277,13 +286,17 @@ def main() -> int:
             out = Path(tmp) / scenario
             rtf, metrics, _ = mic_run(scenario, args.seconds, out)
             floor = inprocess_rtf(scenario, args.seconds)
-            latency = metrics.get("timing", {}).get("latency_s", {})
+            recorded = metrics.get("timing", {}).get("latency_s", {})
+            latency = sim_report(out).get("sensor_to_command_s", {})
             results[f"loop_{scenario}"] = {
                 "rtf": rtf,
                 "floor_rtf": floor,
                 "ratio": rtf / floor,
-                "latency_median_s": latency.get("median"),
+                "latency_median_s": latency.get("p50"),
                 "latency_p99_s": latency.get("p99"),
+                "latency_max_s": latency.get("max"),
+                "recorded_latency_median_s": recorded.get("median"),
+                "recorded_latency_p99_s": recorded.get("p99"),
                 "compute_median_s": metrics.get("timing", {})
                 .get("compute_time_s", {})
                 .get("median"),
@@ -292,7 +305,9 @@ def main() -> int:
             }
             print(
                 f"  {scenario:14s} loop {rtf:5.2f}x   one process {floor:5.2f}x   ratio {rtf / floor:.2f}   "
-                f"latency median {1e3 * (latency.get('median') or float('nan')):.2f} ms, p99 {1e3 * (latency.get('p99') or float('nan')):.2f} ms"
+                f"sensor-to-command at the bridge median {1e3 * (latency.get('p50') or float('nan')):.3f} ms, "
+                f"p99 {1e3 * (latency.get('p99') or float('nan')):.3f} ms "
+                f"(recorded: median {1e3 * (recorded.get('median') or float('nan')):.3f} ms)"
             )
         size = joint_state_size(14)
         rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
@@ -321,8 +336,7 @@ def main() -> int:
                 _, metrics, rss = mic_run(
                     "dual_arm_box", args.realtime_seconds, out, "--realtime", *extra
                 )
-                report_file = next(out.glob("*/sim_timing.json"), None)
-                report = json.loads(report_file.read_text()) if report_file else {}
+                report = sim_report(out)
                 growth = {
                     name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
                     for name, values in rss.items()

@@ -93,8 +93,8 @@ def main() -> int:
             f"{fmt(s.get('ratio'))} | {target} |"
         )
         lines.append(
-            f"| sensor-to-command latency, {scenario} | median {fmt(s.get('latency_median_s'), 1e3)} ms, "
-            f"p99 {fmt(s.get('latency_p99_s'), 1e3)} ms | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
+            f"| sensor-to-command latency at the bridge, {scenario} | median {fmt(s.get('latency_median_s'), 1e3, 3)} ms, "
+            f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
     for key, label in (("realtime", "normal scheduling"),):

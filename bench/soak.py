@@ -16,7 +16,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from closed_loop import mic_run
+from closed_loop import mic_run, sim_report
 
 
 def main() -> int:
@@ -30,11 +30,13 @@ def main() -> int:
         rtf, metrics, rss = mic_run(
             args.scenario, args.seconds, Path(tmp) / "soak", "--law", args.law
         )
+        bridge = sim_report(Path(tmp) / "soak").get("sensor_to_command_s", {})
     warm = 5  # samples (s) of start-up before the baseline
     growth = {n: (v[-1] - v[min(warm, len(v) - 1)]) / 1024 for n, v in rss.items() if v}
     ticks = round(args.seconds * 1000)
     timing = metrics.get("timing", {})
     recorded = metrics.get("messages", {}).get("/joint_states", 0)
+    commands = metrics.get("messages", {}).get("/mic/effort_command", 0)
     result = {
         "scenario": args.scenario,
         "sim_seconds": args.seconds,
@@ -43,6 +45,8 @@ def main() -> int:
         "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
         "ticks": ticks,
         "joint_states_recorded": recorded,
+        "effort_commands_recorded": commands,
+        "sensor_to_command_at_the_bridge_s": bridge,
         "missed_ticks": timing.get("missed_ticks"),
         "latency_s": timing.get("latency_s"),
         "latency_first_tenth_s": timing.get("latency_first_tenth_s"),
@@ -55,8 +59,14 @@ def main() -> int:
         + " (target < 20 each)"
     )
     print(
-        f"  /joint_states recorded {recorded} for {ticks} ticks (+ re-publications of tick 0); missed ticks {timing.get('missed_ticks')}"
+        f"  /joint_states recorded {recorded} for {ticks} ticks (+ re-publications of tick 0); missed ticks {timing.get('missed_ticks')}; "
+        f"/mic/effort_command recorded {commands}"
     )
+    if bridge.get("count"):
+        print(
+            f"  sensor-to-command at the bridge: median {1e3 * bridge['p50']:.3f} ms, p99 {1e3 * bridge['p99']:.3f} ms, "
+            f"max {1e3 * bridge['max']:.1f} ms over {bridge['count']} ticks"
+        )
     latency = timing.get("latency_s") or {}
     if latency:
         print(

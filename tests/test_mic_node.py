@@ -354,6 +354,14 @@ def test_a_republished_tick_is_answered_again(procs: Processes, probe: TopicProb
     sim.tick = tick
     sim.publish(skip=(topics.OBJECT_ODOM, topics.ft_wrench("arm"), topics.CONTACT_WRENCH))
     assert probe.spin_until(lambda: sum(stamp_ms(c) == tick for c in commands) >= 2, 20.0, [node])
+    # Re-sent every 0.4 s (the bridge: every 0.5 s) for 1.6 s, past sensor_timeout_wall_s (0.5):
+    # the re-sent tick is a sign of life, so mic_node never says /joint_states fell silent.
+    for _ in range(4):
+        sim.tick = tick
+        sim.publish(skip=(topics.OBJECT_ODOM, topics.ft_wrench("arm"), topics.CONTACT_WRENCH))
+        probe.spin_until(lambda: False, 0.4)
+    assert sum(stamp_ms(c) == tick for c in commands) >= 6
+    assert "no sample for" not in node.output(), node.output()
 
 
 def test_sim_sensors_input_gives_the_efforts_the_separate_topics_give(

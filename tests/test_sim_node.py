@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import math
 import signal
 from pathlib import Path
@@ -183,9 +184,10 @@ def test_gravity_compensation_keeps_the_dual_arm_box_still(
 
 
 def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
-    procs: Processes, probe: TopicProbe
+    procs: Processes, probe: TopicProbe, tmp_path: Path
 ) -> None:
-    """/sim/sensors holds, part for part, what the separate topics carry for the same tick."""
+    """/sim/sensors holds, part for part, what the separate topics carry for the same tick;
+    the timing report has the sensor-to-command time of every tick the echo answered."""
     bundles = probe.subscribe(topics.SIM_SENSORS, SimSensors)
     joints = probe.subscribe(topics.JOINT_STATES, JointState)
     wrenches = {
@@ -193,7 +195,10 @@ def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
     }
     odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
     contact = probe.subscribe(topics.CONTACT_WRENCH, WrenchStamped)
-    sim = start_sim(procs, "dual_arm_box", "max_ticks:=100", probe=probe)
+    report = tmp_path / "timing.json"
+    sim = start_sim(
+        procs, "dual_arm_box", "max_ticks:=100", f"timing_report:={report}", probe=probe
+    )
     echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
     assert probe.spin_until(
         lambda: (
@@ -227,6 +232,10 @@ def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
     assert compared >= 100
     moving = [b.joint_states.velocity[0] for b in bundles]
     assert max(moving) != min(moving)  # the values change from tick to tick
+    assert probe.spin_until(report.exists, 10.0, [sim])
+    latency = json.loads(report.read_text())["sensor_to_command_s"]
+    assert latency["count"] == 100  # ticks 0..99 answered; 100 is the last, not stepped
+    assert 0.0 < latency["p50"] <= latency["p99"] <= latency["max"] < 5.0
 
 
 def test_two_lockstep_runs_give_bitwise_identical_sensor_streams(

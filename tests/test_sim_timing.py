@@ -1,10 +1,13 @@
-"""sim_node's real-time timing report: jitter percentiles and histogram from tick start times."""
+"""sim_node's timing report: real-time jitter percentiles and histogram from tick start times;
+the constant-memory histogram of the sensor-to-command times."""
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 
 from mic_sim_bridge.sim_node import JITTER_BINS_MS, timing_report
+from mic_sim_bridge.timing import DurationHistogram
 
 
 def test_a_steady_run_has_no_jitter_and_one_late_tick_lands_in_its_bin() -> None:
@@ -31,3 +34,22 @@ def test_a_steady_run_has_no_jitter_and_one_late_tick_lands_in_its_bin() -> None
 def test_an_empty_run_reports_no_percentiles() -> None:
     report = timing_report([], 1e-3, late=0)
     assert report["ticks"] == 0 and report["jitter_s"] == {"max": None}
+
+
+def test_a_duration_histogram_counts_exactly_and_places_percentiles_within_a_bin() -> None:
+    hist = DurationHistogram(resolution_s=1e-5, limit_s=0.01)
+    durations = np.random.default_rng(2).uniform(0.0, 2e-3, 10_000)
+    for d in durations:
+        hist.add(float(d))
+    for ignored in (-1e-3, float("nan"), float("inf")):
+        hist.add(ignored)
+    s = hist.summary()
+    assert s["count"] == 10_000 and s["max"] == pytest.approx(durations.max())
+    assert s["mean"] == pytest.approx(durations.mean())
+    for q in (50, 90, 99, 99.9):
+        assert s[f"p{q:g}"] == pytest.approx(np.percentile(durations, q), abs=1e-5)
+    hist.add(0.5)  # beyond the limit: the last bin, and the maximum
+    assert hist.percentile(100) == 0.5 and hist.summary()["max"] == 0.5
+    assert DurationHistogram().summary()["p50"] is None
+    with pytest.raises(ValueError, match="resolution_s"):
+        DurationHistogram(resolution_s=0.0)

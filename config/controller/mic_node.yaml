@@ -19,4 +19,7 @@ mic_node:
     sensor_timeout_s: 0.05        # oldest sample (sensor time) the law may use [s]
     sensor_timeout_wall_s: 0.5    # no /joint_states for this long: stop commanding [s]
     publish_per_arm: true         # /<arm>/effort_controller/commands (ros2_control) besides /mic/effort_command
+    sensor_input: topics          # topics: /joint_states, wrist wrenches, /object/odom (real hardware);
+                                  # sim_sensors: sim_node's /sim/sensors, one message per tick (mic_run)
+    wait_for_subscriber: ""       # a node name (mic_run: mic_record): no command before it listens
     use_sim_time: true

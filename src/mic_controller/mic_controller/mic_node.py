@@ -631,6 +631,8 @@ class MicNode(Node):
         if topic == topics.JOINT_STATES and stamp_ns == self._last_tick_ns:
             # The bridge re-publishes a tick it got no answer for (the answer can be lost while
             # the command topic is still being matched at start-up): answer it again, unchanged.
+            # It is a sign of life too: /joint_states is not silent.
+            latest.received_wall = now
             self.pub_cmd.publish(self._cmd_bytes)
             return
         if stamp_ns < latest.stamp_ns:

@@ -63,6 +63,7 @@ from mic_msgs.msg import EffortCommand, SimSensors, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
 from mic_sim_bridge.sensors import SensorNoise
+from mic_sim_bridge.timing import DurationHistogram
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
@@ -101,8 +102,8 @@ class SimNode(Node):
         self.timing_report_path = self._param(
             "timing_report",
             "",
-            "real-time mode: write the run's tick timing (jitter percentiles, histogram) to "
-            "this JSON file at the end",
+            "write the run's timing to this JSON file at the end: sensor-to-command time "
+            "(both modes), tick jitter percentiles and histogram (real-time mode)",
         )
         if self.executor_kind not in ("events", "single"):
             raise StartupError(
@@ -199,6 +200,11 @@ class SimNode(Node):
         self._command_names: list[str] = []  # of the last good command
         self._stamped_seen = False
         self._published_wall = 0.0
+        # Sensor-to-command time, at the bridge: from the first sensor message of a tick
+        # leaving to the last command answering it arriving [s, wall].
+        self.sensor_to_command = DurationHistogram()
+        self._sensors_out = 0.0  # when this tick's sensors started to go out [s, perf_counter]
+        self._answered_tick = -1
         self._periods: list[float] = []
         self._late = 0
         self.tick_starts: list[float] = []  # real-time mode: wall time each tick started [s]
@@ -269,6 +275,13 @@ class SimNode(Node):
             self._throttled(exc.cause, str(exc))
             return False
         self._stamped_seen = True  # a good stamped command: lockstep follows the stamps from now on
+        if (
+            self._answered_tick != self.tick
+            and stamp_ns == self.now_ns()
+            and self.commands.complete_for(stamp_ns)
+        ):
+            self._answered_tick = self.tick
+            self.sensor_to_command.add(time.perf_counter() - self._sensors_out)
         if warning:
             self._throttled("clipped", warning, rejected=False)
         return True
@@ -288,6 +301,7 @@ class SimNode(Node):
         # /sim/sensors first: a lockstep controller waits for it alone, and the separate
         # topics go out while it computes.
         bundle, clock, *separate = self._sensor_bytes
+        self._sensors_out = time.perf_counter()
         self.pub_sensors.publish(bundle)
         if self.tick % self.clock_period == 0:
             self.pub_clock.publish(clock)
@@ -549,14 +563,24 @@ def timing_report(tick_starts: Sequence[float], period_s: float, late: int) -> d
     }
 
 
-def report_realtime_timing(node: SimNode) -> None:
-    report = timing_report(node.tick_starts, node.period_ns * 1e-9, node._late)
-    j = report["jitter_s"]
-    if j.get("p99") is not None:
+def report_timing(node: SimNode) -> None:
+    """Log the run's timing and write it to ``timing_report`` (JSON) if asked."""
+    report: dict[str, Any] = {"mode": node.mode}
+    if node.mode == "realtime":
+        report.update(timing_report(node.tick_starts, node.period_ns * 1e-9, node._late))
+        j = report["jitter_s"]
+        if j.get("p99") is not None:
+            node.get_logger().info(
+                f"real-time timing: {report['ticks']} ticks, {report['ticks_late']} late "
+                f"({100 * report['late_fraction']:.2f} %), tick jitter median {1e3 * j['p50']:.3f} ms, "
+                f"p99 {1e3 * j['p99']:.3f} ms, max {1e3 * j['max']:.3f} ms"
+            )
+    latency = report["sensor_to_command_s"] = node.sensor_to_command.summary()
+    if latency["count"]:
         node.get_logger().info(
-            f"real-time timing: {report['ticks']} ticks, {report['ticks_late']} late "
-            f"({100 * report['late_fraction']:.2f} %), tick jitter median {1e3 * j['p50']:.3f} ms, "
-            f"p99 {1e3 * j['p99']:.3f} ms, max {1e3 * j['max']:.3f} ms"
+            f"sensor-to-command at the bridge: {latency['count']} ticks, median "
+            f"{1e3 * latency['p50']:.3f} ms, p99 {1e3 * latency['p99']:.3f} ms, "
+            f"max {1e3 * latency['max']:.3f} ms"
         )
     if node.timing_report_path:
         try:
@@ -579,8 +603,7 @@ def main(args: list[str] | None = None) -> int:
         executor.add_node(node)
         freeze_startup_objects()
         (run_realtime if node.mode == "realtime" else run_lockstep)(node, executor, stop)
-        if node.mode == "realtime":
-            report_realtime_timing(node)
+        report_timing(node)
         if node.finished:
             node.publish_status()
             node.get_logger().info(

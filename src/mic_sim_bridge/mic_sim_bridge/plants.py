@@ -534,13 +534,15 @@ class MultibodyPlant:
         if not np.any(touching):
             return wrench
         r = r[touching]
-        velocity = obj_twist[:3] + np.cross(obj_twist[3:], r)  # one vectorised call for all corners
-        rate = -(velocity @ wall.normal)
+        n, w = wall.normal, obj_twist[3:]
+        # Penetration rate of each corner: -(v + w x r_i) . n = -v . n - r_i . (n x w).
+        rate = -(obj_twist[:3] @ n) - r @ cross(n, w)
         # A face touching is four corners: each carries a quarter of the wall's stiffness.
         magnitude = np.maximum(0.0, 0.25 * (wall.stiffness * depth[touching] + wall.damping * rate))
-        forces = magnitude[:, None] * wall.normal[None, :]
-        wrench[:3] = forces.sum(axis=0)
-        wrench[3:] = np.cross(r, forces).sum(axis=0)
+        # Every corner force is magnitude_i n: the sum is (sum m_i) n, the moment
+        # sum r_i x m_i n = (sum m_i r_i) x n.
+        wrench[:3] = magnitude.sum() * n
+        wrench[3:] = cross(magnitude @ r, n)
         return wrench
 
     def _bullet_contact(self, obj_pos: np.ndarray) -> np.ndarray:

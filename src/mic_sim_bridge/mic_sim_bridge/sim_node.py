@@ -205,6 +205,9 @@ class SimNode(Node):
         self.sensor_to_command = DurationHistogram()
         self._sensors_out = 0.0  # when this tick's sensors started to go out [s, perf_counter]
         self._answered_tick = -1
+        self.first_step_wall = (
+            -1.0
+        )  # when the loop began: lockstep's first answer, real time's first tick [s, monotonic]
         self._periods: list[float] = []
         self._late = 0
         self.tick_starts: list[float] = []  # real-time mode: wall time each tick started [s]
@@ -500,7 +503,8 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
         answered = (node._stamped_seen and node.commands.complete_for(stamp)) or (
             not node._stamped_seen and node.commands.all_received_since(sent)
         )
-        started = started or answered
+        if answered and not started:
+            started, node.first_step_wall = True, now
         node.report_watchdog(
             node.watchdog.update(now, now if answered else node.commands.newest_wall())
         )
@@ -523,6 +527,8 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
                 break
             executor.spin_once(timeout_sec=min(remaining, 0.002) if remaining > 2e-4 else 0.0)
         start = time.monotonic()
+        if node.first_step_wall < 0.0:
+            node.first_step_wall = start
         node.tick_starts.append(start)
         if last_start is not None:
             node._periods.append(start - last_start)
@@ -565,7 +571,13 @@ def timing_report(tick_starts: Sequence[float], period_s: float, late: int) -> d
 
 def report_timing(node: SimNode) -> None:
     """Log the run's timing and write it to ``timing_report`` (JSON) if asked."""
-    report: dict[str, Any] = {"mode": node.mode}
+    wall = time.monotonic() - node.first_step_wall if node.first_step_wall >= 0.0 else None
+    report: dict[str, Any] = {
+        "mode": node.mode,
+        "ticks_stepped": node.tick,
+        "wall_s": wall,  # from the first step to the end of the run
+        "real_time_factor": node.now_ns() * 1e-9 / wall if wall else None,
+    }
     if node.mode == "realtime":
         report.update(timing_report(node.tick_starts, node.period_ns * 1e-9, node._late))
         j = report["jitter_s"]
@@ -606,8 +618,15 @@ def main(args: list[str] | None = None) -> int:
         report_timing(node)
         if node.finished:
             node.publish_status()
+            sim_s = node.now_ns() * 1e-9
+            wall = time.monotonic() - node.first_step_wall if node.first_step_wall >= 0 else 0.0
             node.get_logger().info(
-                f"scenario finished after {node.tick} ticks ({node.now_ns() * 1e-9:.3f} s sim time)"
+                f"scenario finished after {node.tick} ticks ({sim_s:.3f} s sim time"
+                + (
+                    f", {wall:.2f} s of wall time from the first step: {sim_s / wall:.2f}x real time)"
+                    if wall > 0
+                    else ")"
+                )
             )
             # keep serving until told to stop, so subscribers get the last messages
             while not stop.requested and rclpy.utilities.ok():

@@ -388,9 +388,9 @@ def test_sim_sensors_input_gives_the_efforts_the_separate_topics_give(
         connect(probe, sim, node, commands)
         states.clear()
         sim.tick = 1000  # clear of the connecting ticks
-        for q, w in samples:
+        for k, (q, w) in enumerate(samples):  # one at a time, as the bridge in lockstep
             sim.publish(q=q, wrench=w)
-        assert probe.spin_until(lambda: len(commands) >= 30, 30.0, [node]), node.output()
+            assert probe.spin_until(lambda k=k: len(commands) > k, 10.0, [node]), node.output()
         probe.spin_until(lambda: len(states) >= 30, 5.0)
         if bundle:
             assert "sensors from /sim/sensors" in node.output()
@@ -454,3 +454,23 @@ def test_no_command_leaves_before_the_awaited_subscriber_listens(
         assert "late_listener subscribes to /mic/effort_command and /mic/state" in node.output()
     finally:
         listener.close()
+
+
+def test_a_refused_sample_in_another_joint_order_does_not_change_how_good_ones_are_read(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """Found by the fuzz test: a /joint_states with the joints in another order but wrong
+    lengths was refused, yet its order was kept, and the next good sample (read in place)
+    was indexed with it: IndexError, mic_node died."""
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    bad = JointState(name=["other_joint", "arm_joint_1"], position=[0.0], velocity=[0.0])
+    bad.header.stamp.sec = 99
+    sim.joints.publish(bad)
+    assert probe.spin_until(lambda: "wrong lengths" in node.output(), 10.0, [node])
+    sent = [sim.publish() for _ in range(5)]
+    assert probe.spin_until(lambda: len(commands) >= 5, 10.0, [node]), node.output()
+    assert [stamp_ms(c) for c in commands[-5:]] == sent
+    assert node.popen.poll() is None and "Traceback" not in node.output()

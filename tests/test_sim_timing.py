@@ -6,8 +6,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from mic_sim_bridge.sim_node import JITTER_BINS_MS, timing_report
-from mic_sim_bridge.timing import DurationHistogram
+from mic_sim_bridge.timing import JITTER_BINS_MS, DurationHistogram, timing_report
 
 
 def test_a_steady_run_has_no_jitter_and_one_late_tick_lands_in_its_bin() -> None:
@@ -27,7 +26,7 @@ def test_a_steady_run_has_no_jitter_and_one_late_tick_lands_in_its_bin() -> None
     bin_of_3ms = next(k for k in range(len(counts)) if JITTER_BINS_MS[k + 1] > 3.0)
     assert counts[bin_of_3ms] == 1 and counts[0] == 998
     assert report["jitter_s"]["max"] == pytest.approx(3e-3)
-    assert report["jitter_s"]["p99"] == pytest.approx(0.0, abs=1e-9)
+    assert report["jitter_s"]["p99"] == pytest.approx(0.0, abs=5e-6)  # to within a 5 us bin
     assert report["histogram_ms"]["edges"][-1] is None  # the open last bin, JSON-friendly
 
 

@@ -26,7 +26,7 @@ from __future__ import annotations
 
 import sys
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -64,6 +64,10 @@ from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# /sim/sensors: only the newest tick. In lockstep there is never more than one in flight; in
+# real time a controller that falls behind skips to the newest instead of working through a
+# queue of old ones.
+SIM_SENSORS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
 GAIN_NAMES = ("m_des", "k_d", "k_p")
 
 
@@ -278,7 +282,7 @@ class MicNode(Node):
                 self._raw_input(
                     topics.SIM_SENSORS, SimSensors, self._on_sensors, self._on_sensors_image
                 ),
-                QOS,
+                SIM_SENSORS_QOS,
                 raw=True,
             )
         else:
@@ -436,6 +440,7 @@ class MicNode(Node):
         if not names:
             self._refuse(topics.JOINT_STATES, "no joint names", stamp)
             return False
+        index = self._index
         if names != self._name_order:
             missing = [n for n in self.all_joints if n not in names]
             if missing:
@@ -443,8 +448,7 @@ class MicNode(Node):
                     topics.JOINT_STATES, f"unknown joint names: {missing[:3]} missing", stamp
                 )
                 return False
-            self._name_order = names
-            self._index = np.array([names.index(n) for n in self.all_joints])
+            index = self._joint_index(names)
         position, velocity = (
             np.asarray(msg.position, dtype=np.float64),
             np.asarray(msg.velocity, dtype=np.float64),
@@ -456,14 +460,27 @@ class MicNode(Node):
                 stamp,
             )
             return False
-        return self._take_joints(stamp, position, velocity)
+        if not self._take_joints(stamp, position, velocity, index):
+            return False
+        # Only an accepted sample's order is kept: the in-place path reads the layout of the
+        # last accepted sample with it (a refused one must not change it).
+        self._name_order, self._index = names, index
+        return True
+
+    def _joint_index(self, names: Sequence[str]) -> np.ndarray:
+        """Where each controller joint sits in a /joint_states with ``names``."""
+        return np.array([list(names).index(n) for n in self.all_joints])
 
     def _on_joints_image(self, image: WireImage) -> None:
         # The layout of the last accepted sample: the names and lengths are those checked then.
-        self._take_joints(image.stamp().get_ns(), image.field("position"), image.field("velocity"))
+        self._take_joints(
+            image.stamp().get_ns(), image.field("position"), image.field("velocity"), self._index
+        )
 
-    def _take_joints(self, stamp: int, position: np.ndarray, velocity: np.ndarray) -> bool:
-        q, qdot = position[self._index], velocity[self._index]  # copies, in controller order
+    def _take_joints(
+        self, stamp: int, position: np.ndarray, velocity: np.ndarray, index: np.ndarray
+    ) -> bool:
+        q, qdot = position[index], velocity[index]  # copies, in controller order
         if not (all_finite(q) and all_finite(qdot)):
             self._refuse(topics.JOINT_STATES, "non-finite position or velocity", stamp)
             return False
@@ -582,7 +599,9 @@ class MicNode(Node):
     def _sensor_readers(self, image: WireImage) -> list[Callable[[], object]]:
         """For a /sim/sensors image of an accepted layout: a reader per part that takes it
         from the views (and checks its values), in take order."""
-        arms = list(deserialize_message(image.tobytes(), SimSensors).arm_names)  # its order
+        accepted = deserialize_message(image.tobytes(), SimSensors)  # its names, its order
+        arms = list(accepted.arm_names)
+        index = self._joint_index(accepted.joint_states.name)
 
         def wrench_reader(topic: str, at: str) -> Callable[[], object]:
             _, _, take = self._wrench_takers[topic]
@@ -602,7 +621,7 @@ class MicNode(Node):
         js_stamp = image.stamp("joint_states.header.stamp")
         position = image.field("joint_states.position")
         velocity = image.field("joint_states.velocity")
-        readers.append(lambda: self._take_joints(js_stamp.get_ns(), position, velocity))
+        readers.append(lambda: self._take_joints(js_stamp.get_ns(), position, velocity, index))
         return readers
 
     def _on_reference(self, msg: ObjectReference) -> None:

@@ -434,10 +434,9 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 mic_args += ["-p", f"estimator:={args.estimator}"]
             if args.realtime:
                 mic_args += ["-p", "tick_source:=timer"]
-            else:
-                # Lockstep takes the stamped /mic/effort_command; the per-arm topics (the
-                # ros2_control interface real hardware listens on) would only add traffic.
-                mic_args += ["-p", "publish_per_arm:=false"]
+            # The bridge takes the stamped /mic/effort_command; the per-arm topics (the
+            # ros2_control interface real hardware listens on) would only add traffic.
+            mic_args += ["-p", "publish_per_arm:=false"]
             # One sensor message per tick (/sim/sensors) instead of 3 + n_arms; and no first
             # command before the recorder is matched to mic_node's outputs (lockstep: no tick).
             mic_args += ["-p", "sensor_input:=sim_sensors", "-p", "wait_for_subscriber:=mic_record"]

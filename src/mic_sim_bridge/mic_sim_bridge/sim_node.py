@@ -28,10 +28,8 @@ so; control resumes when commands return.
 from __future__ import annotations
 
 import json
-import math
 import sys
 import time
-from collections.abc import Sequence
 from dataclasses import replace
 from pathlib import Path
 from typing import Any
@@ -63,10 +61,11 @@ from mic_msgs.msg import EffortCommand, SimSensors, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
 from mic_sim_bridge.sensors import SensorNoise
-from mic_sim_bridge.timing import DurationHistogram
+from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
+SENT_TICKS = 256  # ticks whose send time is kept, for the sensor-to-command time of late answers
 
 
 def _stamp(t_ns: int) -> Time:
@@ -203,14 +202,18 @@ class SimNode(Node):
         # Sensor-to-command time, at the bridge: from the first sensor message of a tick
         # leaving to the last command answering it arriving [s, wall].
         self.sensor_to_command = DurationHistogram()
-        self._sensors_out = 0.0  # when this tick's sensors started to go out [s, perf_counter]
-        self._answered_tick = -1
+        # When the sensors of the last SENT_TICKS ticks started to go out [s, perf_counter], by
+        # tick % SENT_TICKS (real time answers a tick after the bridge has gone on).
+        self._sent_tick = np.full(SENT_TICKS, -1, dtype=np.int64)
+        self._sent_at = np.zeros(SENT_TICKS)
+        self._answered_tick = -1  # the newest tick whose answer was counted
+        self.commands_seen = 0  # command messages taken off the wire (real time drains them)
         self.first_step_wall = (
             -1.0
         )  # when the loop began: lockstep's first answer, real time's first tick [s, monotonic]
         self._periods: list[float] = []
         self._late = 0
-        self.tick_starts: list[float] = []  # real-time mode: wall time each tick started [s]
+        self.tick_timing = TickTiming(self.period_ns * 1e-9)  # real-time mode: the tick starts
         self._step_times: list[float] = []
         self.get_logger().info(
             f"scenario {self.scenario.name} ({self.scenario.description}); mode {self.mode}; "
@@ -237,6 +240,7 @@ class SimNode(Node):
 
     def _arm_callback(self, arm: str) -> Any:
         def callback(msg: Float64MultiArray) -> None:
+            self.commands_seen += 1
             try:
                 warning = self.commands.take_arm(arm, msg.data, time.monotonic())
             except CommandRejected as exc:
@@ -251,6 +255,7 @@ class SimNode(Node):
     # names (and count) of the last accepted one is read in place, any other is deserialized
     # first; the checks are the same.
     def _on_effort_command(self, msg: EffortCommand) -> bool:
+        self.commands_seen += 1
         if not msg.joint_names:
             self.commands.rejected += 1
             self._throttled("empty", "effort command names no joints")
@@ -263,11 +268,13 @@ class SimNode(Node):
         return True
 
     def _on_effort_command_image(self, image: WireImage) -> None:
+        self.commands_seen += 1
         self._take_command(
             self._command_names, image.field("effort").copy(), image.stamp().get_ns()
         )
 
     def _on_undecodable_command(self, exc: Exception) -> None:
+        self.commands_seen += 1
         self.commands.rejected += 1
         self._throttled("undecodable", f"undecodable effort command ({type(exc).__name__})")
 
@@ -278,13 +285,15 @@ class SimNode(Node):
             self._throttled(exc.cause, str(exc))
             return False
         self._stamped_seen = True  # a good stamped command: lockstep follows the stamps from now on
+        tick, slot = stamp_ns // self.period_ns, (stamp_ns // self.period_ns) % SENT_TICKS
         if (
-            self._answered_tick != self.tick
-            and stamp_ns == self.now_ns()
+            tick > self._answered_tick
+            and self._sent_tick[slot] == tick
+            and stamp_ns == tick * self.period_ns
             and self.commands.complete_for(stamp_ns)
         ):
-            self._answered_tick = self.tick
-            self.sensor_to_command.add(time.perf_counter() - self._sensors_out)
+            self._answered_tick = tick
+            self.sensor_to_command.add(time.perf_counter() - float(self._sent_at[slot]))
         if warning:
             self._throttled("clipped", warning, rejected=False)
         return True
@@ -304,7 +313,8 @@ class SimNode(Node):
         # /sim/sensors first: a lockstep controller waits for it alone, and the separate
         # topics go out while it computes.
         bundle, clock, *separate = self._sensor_bytes
-        self._sensors_out = time.perf_counter()
+        slot = self.tick % SENT_TICKS
+        self._sent_tick[slot], self._sent_at[slot] = self.tick, time.perf_counter()
         self.pub_sensors.publish(bundle)
         if self.tick % self.clock_period == 0:
             self.pub_clock.publish(clock)
@@ -512,6 +522,18 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
         node.publish_sensors()
 
 
+def drain_commands(node: SimNode, executor: Any, limit: int = 64) -> None:
+    """Take every command already received, before a late real-time step: without it a bridge
+    that runs late never spins and acts on ever older commands (it did: 12-75 ms behind).
+    (An idle ``spin_once(0)`` of this rclpy's EventsExecutor costs ~90 us: on time, the wait
+    for the tick does the taking.)"""
+    for _ in range(limit):
+        seen = node.commands_seen
+        executor.spin_once(timeout_sec=0.0)
+        if node.commands_seen == seen:
+            return
+
+
 def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     """Step on the wall clock at the control rate with the latest commands held."""
     period = node.period_ns * 1e-9
@@ -521,15 +543,19 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     node.publish_status()
     while not stop.requested and rclpy.utilities.ok() and not node.finished:
         next_tick += period
+        waited = False
         while True:
             remaining = next_tick - time.monotonic()
             if remaining <= 0.0:
                 break
             executor.spin_once(timeout_sec=min(remaining, 0.002) if remaining > 2e-4 else 0.0)
+            waited = True
+        if not waited:  # late: no time to wait in, but what has arrived is taken
+            drain_commands(node, executor)
         start = time.monotonic()
         if node.first_step_wall < 0.0:
             node.first_step_wall = start
-        node.tick_starts.append(start)
+        node.tick_timing.add_start(start)
         if last_start is not None:
             node._periods.append(start - last_start)
             if start - next_tick > period:
@@ -543,32 +569,6 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
         node.publish_sensors()
 
 
-JITTER_BINS_MS = (0.0, 0.05, 0.1, 0.2, 0.5, 1.0, 2.0, 5.0, 10.0, math.inf)
-
-
-def timing_report(tick_starts: Sequence[float], period_s: float, late: int) -> dict[str, Any]:
-    """Real-time tick timing of a run: jitter |start_k - start_(k-1) - period| [s] by
-    percentile and as a histogram over ``JITTER_BINS_MS``, and the ticks started late."""
-    jitter = np.abs(np.diff(np.asarray(tick_starts, dtype=np.float64)) - period_s)
-    counts, _ = np.histogram(jitter * 1e3, bins=np.asarray(JITTER_BINS_MS))
-    pct = (
-        {f"p{q:g}": float(np.percentile(jitter, q)) for q in (50, 90, 99, 99.9)}
-        if len(jitter)
-        else {}
-    )
-    return {
-        "ticks": len(tick_starts),
-        "period_s": period_s,
-        "ticks_late": late,
-        "late_fraction": late / max(1, len(tick_starts)),
-        "jitter_s": {**pct, "max": float(jitter.max()) if len(jitter) else None},
-        "histogram_ms": {
-            "edges": [e if math.isfinite(e) else None for e in JITTER_BINS_MS],
-            "counts": counts.tolist(),
-        },
-    }
-
-
 def report_timing(node: SimNode) -> None:
     """Log the run's timing and write it to ``timing_report`` (JSON) if asked."""
     wall = time.monotonic() - node.first_step_wall if node.first_step_wall >= 0.0 else None
@@ -579,7 +579,7 @@ def report_timing(node: SimNode) -> None:
         "real_time_factor": node.now_ns() * 1e-9 / wall if wall else None,
     }
     if node.mode == "realtime":
-        report.update(timing_report(node.tick_starts, node.period_ns * 1e-9, node._late))
+        report.update(node.tick_timing.report(node._late))
         j = report["jitter_s"]
         if j.get("p99") is not None:
             node.get_logger().info(

@@ -342,13 +342,24 @@ def main() -> int:
                     for name, values in rss.items()
                     if values
                 }
+                messages = metrics.get("messages", {})
                 results[key] = {
                     **report,
                     "missed_ticks": metrics.get("timing", {}).get("missed_ticks"),
+                    "joint_states_recorded": messages.get("/joint_states"),
+                    "commands_recorded": messages.get("/mic/effort_command"),
                     "rss_growth_mb": growth,
                     "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
                 }
                 print_realtime(report)
+                latency = report.get("sensor_to_command_s", {})
+                print(
+                    f"  mic_node answered {messages.get('/mic/effort_command')} of {report.get('ticks')} ticks; "
+                    f"sensor-to-command at the bridge median {1e3 * (latency.get('p50') or float('nan')):.3f} ms, "
+                    f"p99 {1e3 * (latency.get('p99') or float('nan')):.3f} ms; "
+                    f"recorded /joint_states {messages.get('/joint_states')}, missed ticks "
+                    f"{results[key]['missed_ticks']}"
+                )
                 print(
                     "  resident memory growth [MB]: "
                     + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())

@@ -107,6 +107,16 @@ def main() -> int:
             f"({fmt(100 * rt['late_fraction'])} %), tick jitter p99 {fmt(j.get('p99'), 1e3, 3)} ms, "
             f"max {fmt(j.get('max'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
         )
+        lat = rt.get("sensor_to_command_s", {})
+        lines.append(
+            f"| real-time mode: ticks mic_node answered, sensor-to-command at the bridge | "
+            f"{rt.get('commands_recorded')} of {rt['ticks']}; median {fmt(lat.get('p50'), 1e3, 3)} ms, "
+            f"p99 {fmt(lat.get('p99'), 1e3, 3)} ms | - | - | every tick |"
+        )
+        lines.append(
+            f"| recorder, real-time mode | {rt.get('joint_states_recorded')} /joint_states recorded of "
+            f"{rt['ticks']} ticks, {rt.get('missed_ticks')} missed | - | - | none lost |"
+        )
         lines.append(
             f"| resident memory growth over the real-time run ({label}) | "
             + ", ".join(f"{n} {g:+.1f} MB" for n, g in rt.get("rss_growth_mb", {}).items())

@@ -276,41 +276,21 @@ class MicNode(Node):
         self._wrench_takers = {topic: self._wrench_handlers(topic) for topic in wrench_topics}
         if self.sensor_input == "sim_sensors":
             self._sensors_views: tuple[WireImage, list[Any]] | None = None
-            self.create_subscription(
-                SimSensors,
+            self._subscribe_raw(
                 topics.SIM_SENSORS,
-                self._raw_input(
-                    topics.SIM_SENSORS, SimSensors, self._on_sensors, self._on_sensors_image
-                ),
+                SimSensors,
+                self._on_sensors,
+                self._on_sensors_image,
                 SIM_SENSORS_QOS,
-                raw=True,
             )
         else:
-            self.create_subscription(
-                JointState,
-                topics.JOINT_STATES,
-                self._raw_input(
-                    topics.JOINT_STATES, JointState, self._on_joints, self._on_joints_image
-                ),
-                QOS,
-                raw=True,
+            self._subscribe_raw(
+                topics.JOINT_STATES, JointState, self._on_joints, self._on_joints_image
             )
-            self.create_subscription(
-                Odometry,
-                topics.OBJECT_ODOM,
-                self._raw_input(topics.OBJECT_ODOM, Odometry, self._on_odom, self._on_odom_image),
-                QOS,
-                raw=True,
-            )
+            self._subscribe_raw(topics.OBJECT_ODOM, Odometry, self._on_odom, self._on_odom_image)
             for topic in wrench_topics:
                 on_message, on_image, _ = self._wrench_takers[topic]
-                self.create_subscription(
-                    WrenchStamped,
-                    topic,
-                    self._raw_input(topic, WrenchStamped, on_message, on_image),
-                    QOS,
-                    raw=True,
-                )
+                self._subscribe_raw(topic, WrenchStamped, on_message, on_image)
         self.create_subscription(ObjectReference, topics.OBJECT_REFERENCE, self._on_reference, QOS)
         self.pub_arm = [
             self.create_publisher(Float64MultiArray, topics.effort_commands(a), QOS)
@@ -417,6 +397,19 @@ class MicNode(Node):
             self.get_logger().warning(
                 f"{topic}: sample refused: {reason} (counted; further ones silently)"
             )
+
+    def _subscribe_raw(
+        self,
+        topic: str,
+        msg_type: type,
+        on_message: Callable[[Any], bool],
+        on_image: Callable[[WireImage], None],
+        qos: QoSProfile = QOS,
+    ) -> None:
+        """A raw subscription to ``topic`` through :meth:`_raw_input`."""
+        self.create_subscription(
+            msg_type, topic, self._raw_input(topic, msg_type, on_message, on_image), qos, raw=True
+        )
 
     def _raw_input(
         self,

@@ -4,7 +4,8 @@ takes joint efforts and publishes the sensors.
     ros2 run mic_sim_bridge sim_node --ros-args -p scenario:=paper_1dof [-p mode:=realtime]
 
 Topics (see mic_controller.topics for the full contract):
-  publishes  /clock (every ``clock_period_ticks``), /joint_states, /<arm>/ft_sensor/wrench, /object/odom,
+  publishes  /sim/sensors (the next four in one message, first in each tick), /clock (every
+             ``clock_period_ticks``), /joint_states, /<arm>/ft_sensor/wrench, /object/odom,
              /sim/contact_wrench, /sim/status
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
@@ -19,7 +20,10 @@ Modes:
             received after the sensors went out), then steps. Runs are deterministic and as fast
             as the loop allows. Before the first command the world waits (and re-publishes).
   realtime  Steps on the wall clock at the control rate with the latest commands held, and
-            measures its tick jitter.
+            measures its tick jitter. A tick that starts late first takes every command
+            already received.
+Both measure the sensor-to-command time (first sensor message out to the answering command
+in) and, with ``timing_report``, write it and the real-time factor to a JSON file at the end.
 In both, when commands stop for longer than the watchdog's ``command_timeout_s`` (wall clock)
 the arms are held (joint damping, or gravity compensation plus damping) and a warning says
 so; control resumes when commands return.
@@ -208,9 +212,8 @@ class SimNode(Node):
         self._sent_at = np.zeros(SENT_TICKS)
         self._answered_tick = -1  # the newest tick whose answer was counted
         self.commands_seen = 0  # command messages taken off the wire (real time drains them)
-        self.first_step_wall = (
-            -1.0
-        )  # when the loop began: lockstep's first answer, real time's first tick [s, monotonic]
+        # When the loop began: lockstep's first answer, real time's first tick [s, monotonic].
+        self.first_step_wall = -1.0
         self._periods: list[float] = []
         self._late = 0
         self.tick_timing = TickTiming(self.period_ns * 1e-9)  # real-time mode: the tick starts

@@ -441,6 +441,9 @@ def test_no_command_leaves_before_the_awaited_subscriber_listens(
         sim.publish()
         probe.spin_until(lambda: False, 0.1)
     assert not commands, "commanded before the awaited subscriber listened"
+    assert probe.spin_until(
+        lambda: "waiting for node 'late_listener' to subscribe" in node.output(), 10.0, [node]
+    ), node.output()  # after 5 s, once
     listener = TopicProbe(rclpy_context, "late_listener")
     try:
         heard = listener.subscribe(topics.EFFORT_COMMAND, EffortCommand)

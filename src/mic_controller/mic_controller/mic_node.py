@@ -68,6 +68,7 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 # real time a controller that falls behind skips to the newest instead of working through a
 # queue of old ones.
 SIM_SENSORS_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE)
+GATE_PATIENCE_S = 5.0  # wait_for_subscriber: warn once when no command went out for this long
 GAIN_NAMES = ("m_des", "k_d", "k_p")
 
 
@@ -268,6 +269,7 @@ class MicNode(Node):
         self._commanding = True
         self._law_interrupted = False
         self._gate_open = not self.wait_for_subscriber
+        self._started_wall = time.monotonic()
 
         # The per-tick inputs on raw subscriptions, read in place (see _raw_input).
         wrench_topics = [topics.ft_wrench(arm) for arm in self.arm_names]
@@ -721,8 +723,17 @@ class MicNode(Node):
         return True
 
     def _check_liveness(self) -> None:
-        if not self._gate_open and self.tick_source == "sensors":
-            self._maybe_tick()  # the held sample, once the subscriber listens
+        if not self._gate_open:
+            if self.tick_source == "sensors":
+                self._maybe_tick()  # the held sample, once the subscriber listens
+            waited = time.monotonic() - self._started_wall
+            if not self._gate_open and waited > GATE_PATIENCE_S and "gate" not in self._warned:
+                self._warned.add("gate")
+                self.get_logger().warning(
+                    f"no command sent for {waited:.0f} s: waiting for node "
+                    f"'{self.wait_for_subscriber}' to subscribe to {topics.EFFORT_COMMAND} and "
+                    f"{topics.MIC_STATE} (parameter wait_for_subscriber)"
+                )
         joints = self.latest[topics.JOINT_STATES]
         if joints.received_wall < 0.0:
             return

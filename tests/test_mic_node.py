@@ -59,9 +59,11 @@ class FakeSim:
         q: np.ndarray | None = None,
         odom_tick: int | None = None,
         wrench: np.ndarray | None = None,
+        reverse_arms: bool = False,
     ) -> int:
         """The next tick's sample (``q`` [rad], ``wrench`` [N, N m] per arm (n_arms x 6), the
-        object at rest); the topics in ``skip`` are left out. Returns the tick."""
+        object at rest); the topics in ``skip`` are left out; ``reverse_arms``: the bundle
+        lists the arms (and their wrenches) last first. Returns the tick."""
         tick = self.tick
         js = JointState(
             name=self.names,
@@ -90,11 +92,12 @@ class FakeSim:
         c.header.frame_id = "world"
         self.stamp(c, tick)
         if self.bundle is not None:
+            order = list(wrenches)[::-1] if reverse_arms else list(wrenches)
             self.bundle.publish(
                 SimSensors(
                     joint_states=js,
-                    arm_names=list(wrenches),
-                    wrist_wrenches=list(wrenches.values()),
+                    arm_names=order,
+                    wrist_wrenches=[wrenches[arm] for arm in order],
                     object_odom=o,
                     contact_wrench=c,
                 )
@@ -389,7 +392,9 @@ def test_sim_sensors_input_gives_the_efforts_the_separate_topics_give(
         states.clear()
         sim.tick = 1000  # clear of the connecting ticks
         for k, (q, w) in enumerate(samples):  # one at a time, as the bridge in lockstep
-            sim.publish(q=q, wrench=w)
+            # Every third bundle lists the arms the other way round: another layout (the full
+            # path), and each wrench must still go to its own arm.
+            sim.publish(q=q, wrench=w, reverse_arms=bundle and k % 3 == 2)
             assert probe.spin_until(lambda k=k: len(commands) > k, 10.0, [node]), node.output()
         probe.spin_until(lambda: len(states) >= 30, 5.0)
         if bundle:

@@ -234,7 +234,8 @@ def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
     assert max(moving) != min(moving)  # the values change from tick to tick
     assert probe.spin_until(report.exists, 10.0, [sim])
     latency = json.loads(report.read_text())["sensor_to_command_s"]
-    assert latency["count"] == 100  # ticks 0..99 answered; 100 is the last, not stepped
+    # Ticks 1..99: tick 0 (the start-up handshake) is not counted, 100 is the last (not stepped).
+    assert latency["count"] == 99
     assert 0.0 < latency["p50"] <= latency["p99"] <= latency["max"] < 5.0
 
 

@@ -52,3 +52,16 @@ def test_a_duration_histogram_counts_exactly_and_places_percentiles_within_a_bin
     assert DurationHistogram().summary()["p50"] is None
     with pytest.raises(ValueError, match="resolution_s"):
         DurationHistogram(resolution_s=0.0)
+
+
+def test_percentiles_take_the_right_rank_on_exact_data() -> None:
+    """999 durations of ~1 ms and one of ~90 ms: p99.9 is ~1 ms (rank 999 of 1000), the maximum
+    ~90 ms; to within half a bin. (In floats 99.9 / 100 * 1000 rounds up to rank 1000.)"""
+    hist = DurationHistogram(resolution_s=1e-5, limit_s=0.1)
+    for _ in range(999):
+        hist.add(1.0023e-3)  # inside the 10 us bin [1.00, 1.01) ms, off its edges
+    hist.add(0.0903)
+    for q in (50.0, 99.0, 99.9):
+        assert hist.percentile(q) == pytest.approx(1.0023e-3, abs=0.5e-5), q
+    assert hist.percentile(100.0) == pytest.approx(0.0903, abs=0.5e-5)
+    assert hist.summary()["max"] == 0.0903

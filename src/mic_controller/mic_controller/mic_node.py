@@ -570,7 +570,7 @@ class MicNode(Node):
         if missing or len(arms) != len(msg.wrist_wrenches):
             self._refuse(
                 topics.SIM_SENSORS,
-                f"arm_names {arms} with {len(msg.wrist_wrenches)} wrist wrenches: "
+                f"arm_names: {arms} with {len(msg.wrist_wrenches)} wrist wrenches; "
                 f"need one wrench for each of {self.arm_names}",
                 stamp,
             )
@@ -702,15 +702,24 @@ class MicNode(Node):
 
     def _on_timer(self) -> None:
         stamp = self.latest[topics.JOINT_STATES].stamp_ns
-        if stamp > self._last_tick_ns and (self._gate_open or self._subscriber_is_listening()):
+        if stamp > self._last_tick_ns and self._gate_open:  # _check_liveness opens it
             self._tick(stamp)
 
     def _subscriber_is_listening(self) -> bool:
         """``wait_for_subscriber`` subscribes to both outputs, and each publisher has matched
         every subscription the graph shows (so the first command reaches it). Then the gate
         stays open."""
-        for pub in (self.pub_cmd, self.pub_state):
-            infos = self.get_subscriptions_info_by_topic(pub.topic_name)
+        for pub, type_name in (
+            (self.pub_cmd, "mic_msgs/msg/EffortCommand"),
+            (self.pub_state, "mic_msgs/msg/MicState"),
+        ):
+            # Only subscriptions of this type can match. (rclpy's qos_check_compatible is no
+            # help: on the graph's QoS of a remote reader it reports errors that are not.)
+            infos = [
+                info
+                for info in self.get_subscriptions_info_by_topic(pub.topic_name)
+                if info.topic_type == type_name
+            ]
             if not any(info.node_name == self.wait_for_subscriber for info in infos):
                 return False
             if pub.get_subscription_count() < len(infos):
@@ -726,13 +735,20 @@ class MicNode(Node):
         if not self._gate_open:
             if self.tick_source == "sensors":
                 self._maybe_tick()  # the held sample, once the subscriber listens
+            else:
+                self._subscriber_is_listening()
             waited = time.monotonic() - self._started_wall
             if not self._gate_open and waited > GATE_PATIENCE_S and "gate" not in self._warned:
                 self._warned.add("gate")
+                matched = ", ".join(
+                    f"{pub.topic_name}: {pub.get_subscription_count()} matched of "
+                    f"{len(self.get_subscriptions_info_by_topic(pub.topic_name))} subscriptions"
+                    for pub in (self.pub_cmd, self.pub_state)
+                )
                 self.get_logger().warning(
                     f"no command sent for {waited:.0f} s: waiting for node "
                     f"'{self.wait_for_subscriber}' to subscribe to {topics.EFFORT_COMMAND} and "
-                    f"{topics.MIC_STATE} (parameter wait_for_subscriber)"
+                    f"{topics.MIC_STATE} (parameter wait_for_subscriber; {matched})"
                 )
         joints = self.latest[topics.JOINT_STATES]
         if joints.received_wall < 0.0:

@@ -31,8 +31,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from mic_controller.analysis.cdr import PRIMITIVE_LAYOUT, CdrDecoder, Leaf
 from mic_controller.recording.rosbag2_layout import message_definition
 
-# Bytes after a message's last field that load() ignores: what serialize_message adds to
-# round its buffer up to 8 bytes (measured: 0-7; a DDS writer sends none).
+# Bytes after a message's last field that load() ignores: serialize_message's slack (measured
+# 0-7 bytes, up to a multiple of 8) and any alignment padding a writer may add (XCDR allows
+# up to 3, flagged in the options bytes; Fast DDS sent none here).
 TRAILING_SLACK = 8
 
 

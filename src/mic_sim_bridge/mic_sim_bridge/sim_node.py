@@ -4,7 +4,8 @@ takes joint efforts and publishes the sensors.
     ros2 run mic_sim_bridge sim_node --ros-args -p scenario:=paper_1dof [-p mode:=realtime]
 
 Topics (see mic_controller.topics for the full contract):
-  publishes  /sim/sensors (the next four in one message, first in each tick), /clock (every
+  publishes  /sim/sensors (/joint_states, the wrist wrenches, /object/odom and
+             /sim/contact_wrench in one message, first in each tick), /clock (every
              ``clock_period_ticks``), /joint_states, /<arm>/ft_sensor/wrench, /object/odom,
              /sim/contact_wrench, /sim/status
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
@@ -22,8 +23,8 @@ Modes:
   realtime  Steps on the wall clock at the control rate with the latest commands held, and
             measures its tick jitter. A tick that starts late first takes every command
             already received.
-Both measure the sensor-to-command time (first sensor message out to the answering command
-in) and, with ``timing_report``, write it and the real-time factor to a JSON file at the end.
+Both measure the sensor-to-command time (first sensor message out to the bridge taking the
+answering command; tick 0 not counted) and, with ``timing_report``, write it and the real-time factor to a JSON file at the end.
 In both, when commands stop for longer than the watchdog's ``command_timeout_s`` (wall clock)
 the arms are held (joint damping, or gravity compensation plus damping) and a warning says
 so; control resumes when commands return.
@@ -204,7 +205,8 @@ class SimNode(Node):
         self._stamped_seen = False
         self._published_wall = 0.0
         # Sensor-to-command time, at the bridge: from the first sensor message of a tick
-        # leaving to the last command answering it arriving [s, wall].
+        # leaving to the bridge taking the last command that answers it [s, wall]; tick 0
+        # (which waits for the controller to start) is not counted.
         self.sensor_to_command = DurationHistogram()
         # When the sensors of the last SENT_TICKS ticks started to go out [s, perf_counter], by
         # tick % SENT_TICKS (real time answers a tick after the bridge has gone on).
@@ -290,7 +292,7 @@ class SimNode(Node):
         self._stamped_seen = True  # a good stamped command: lockstep follows the stamps from now on
         tick, slot = stamp_ns // self.period_ns, (stamp_ns // self.period_ns) % SENT_TICKS
         if (
-            tick > self._answered_tick
+            tick > max(self._answered_tick, 0)  # tick 0 is the start-up handshake: not counted
             and self._sent_tick[slot] == tick
             and stamp_ns == tick * self.period_ns
             and self.commands.complete_for(stamp_ns)
@@ -317,7 +319,8 @@ class SimNode(Node):
         # topics go out while it computes.
         bundle, clock, *separate = self._sensor_bytes
         slot = self.tick % SENT_TICKS
-        self._sent_tick[slot], self._sent_at[slot] = self.tick, time.perf_counter()
+        if self._sent_tick[slot] != self.tick:  # a re-sent tick counts from its first sending
+            self._sent_tick[slot], self._sent_at[slot] = self.tick, time.perf_counter()
         self.pub_sensors.publish(bundle)
         if self.tick % self.clock_period == 0:
             self.pub_clock.publish(clock)

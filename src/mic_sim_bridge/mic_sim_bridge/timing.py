@@ -44,7 +44,8 @@ class DurationHistogram:
         Beyond ``limit_s`` it is the maximum."""
         if not self.count:
             return None
-        rank = max(1, math.ceil(q / 100.0 * self.count))
+        # ceil(q / 100 * count) in integers: in floats 99.9 / 100 * 1000 is 1000.0000000000001.
+        rank = max(1, -(-round(q * 1000) * self.count // 100_000))
         k = int(np.searchsorted(np.cumsum(self._counts), rank))
         if k >= self._last:
             return self.max_s

@@ -50,10 +50,14 @@ def test_nested_blocks_and_sequences_of_messages() -> None:
     odom = WireImage(Odometry(child_frame_id="object"))
     odom.quaternion("pose.pose.orientation")[:] = [0.0, 0.0, 0.6, 0.8]
     odom.vector3("twist.twist.angular")[:] = [1.0, 2.0, 3.0]
+    odom.pose("pose.pose")[:3] = [4.0, 5.0, 6.0]
+    assert odom.pose("pose.pose").tolist() == [4.0, 5.0, 6.0, 0.0, 0.0, 0.6, 0.8]
+    assert odom.twist("twist.twist").tolist() == [0.0, 0.0, 0.0, 1.0, 2.0, 3.0]
     got = deserialize_message(odom.tobytes(), Odometry)
     assert (got.pose.pose.orientation.z, got.pose.pose.orientation.w) == (0.6, 0.8)
     assert (got.twist.twist.angular.x, got.twist.twist.angular.z) == (1.0, 3.0)
     assert got.child_frame_id == "object"
+    assert (got.pose.pose.position.x, got.pose.pose.position.z) == (4.0, 6.0)
 
     state = MicState(arm_names=["left", "right"], joint_names=NAMES)
     state.ee_wrench_required = [Wrench(), Wrench()]

@@ -100,10 +100,6 @@ class Counters:
         self.refused[topic] = self.refused.get(topic, 0) + 1
 
 
-_POSE_FIELDS = [f"position.{a}" for a in "xyz"] + [f"orientation.{a}" for a in "xyzw"]
-_TWIST_FIELDS = [f"{p}.{a}" for p in ("linear", "angular") for a in "xyz"]
-
-
 def _vector3(v: Any) -> np.ndarray:
     return np.array([v.x, v.y, v.z], dtype=np.float64)
 
@@ -507,8 +503,8 @@ class MicNode(Node):
     def _on_odom_image(self, image: WireImage) -> None:
         self._take_odom(
             image.stamp().get_ns(),
-            image.block([f"pose.pose.{f}" for f in _POSE_FIELDS]),
-            image.block([f"twist.twist.{f}" for f in _TWIST_FIELDS]),
+            image.pose("pose.pose"),
+            image.twist("twist.twist"),
         )
 
     def _take_odom(self, stamp: int, pose: np.ndarray, body_twist: np.ndarray) -> bool:
@@ -608,8 +604,8 @@ class MicNode(Node):
             for arm in self.arm_names
         ]
         odom_stamp = image.stamp("object_odom.header.stamp")
-        pose = image.block([f"object_odom.pose.pose.{f}" for f in _POSE_FIELDS])
-        twist = image.block([f"object_odom.twist.twist.{f}" for f in _TWIST_FIELDS])
+        pose = image.pose("object_odom.pose.pose")
+        twist = image.twist("object_odom.twist.twist")
         readers.append(lambda: self._take_odom(odom_stamp.get_ns(), pose, twist))
         if self.needs_contact:
             readers.append(wrench_reader(topics.CONTACT_WRENCH, "contact_wrench."))
@@ -981,14 +977,14 @@ class _StateImage:
         self.effort_commanded = im.field("effort_commanded")
         self.effort_unsaturated = im.field("effort_unsaturated")
         self.effort_saturated = im.field("effort_saturated")
-        self.object_pose = im.block([f"object_pose.{f}" for f in _POSE_FIELDS])
-        self.object_pose_desired = im.block([f"object_pose_desired.{f}" for f in _POSE_FIELDS])
+        self.object_pose = im.pose("object_pose")
+        self.object_pose_desired = im.pose("object_pose_desired")
         # e (position, rotation vector) and e' (linear, angular): 6 back-to-back doubles each.
         self.object_error = im.block(
             [f"object_position_error.{a}" for a in "xyz"]
             + [f"object_orientation_error.{a}" for a in "xyz"]
         )
-        self.object_error_rate = im.block([f"object_twist_error.{f}" for f in _TWIST_FIELDS])
+        self.object_error_rate = im.twist("object_twist_error")
         self.contact_wrench_estimated = im.wrench("contact_wrench_estimated")
         self.object_wrench_required = im.wrench("object_wrench_required")
         self.ee_wrench_required = [im.wrench(f"ee_wrench_required[{i}]") for i in range(n)]

@@ -122,6 +122,18 @@ class WireImage:
         """The view of a geometry_msgs Quaternion at ``prefix`` (x, y, z, w)."""
         return self.block([f"{prefix}.{a}" for a in "xyzw"])
 
+    def pose(self, prefix: str) -> NDArray[np.float64]:
+        """The view of a geometry_msgs Pose at ``prefix``: position x, y, z, then the
+        orientation quaternion x, y, z, w."""
+        return self.block(
+            [f"{prefix}.position.{a}" for a in "xyz"]
+            + [f"{prefix}.orientation.{a}" for a in "xyzw"]
+        )
+
+    def twist(self, prefix: str) -> NDArray[np.float64]:
+        """The view of a geometry_msgs Twist at ``prefix``: linear x, y, z, angular x, y, z."""
+        return self.block([f"{prefix}.{p}.{a}" for p in ("linear", "angular") for a in "xyz"])
+
     def stamp(self, prefix: str = "header.stamp") -> StampView:
         """The (sec, nanosec) pair of a builtin_interfaces/Time at ``prefix``."""
         return StampView(self.field(f"{prefix}.sec"), self.field(f"{prefix}.nanosec"))

@@ -410,13 +410,8 @@ class _SensorViews:
             at = w.format(i)
             self.stamps.append(image.stamp(f"{at}header.stamp"))
             self.wrenches.append(image.wrench(f"{at}wrench"))
-        self.pose = odom.block(
-            [f"{o}pose.pose.position.{a}" for a in "xyz"]
-            + [f"{o}pose.pose.orientation.{a}" for a in "xyzw"]
-        )
-        self.twist = odom.block(
-            [f"{o}twist.twist.{p}.{a}" for p in ("linear", "angular") for a in "xyz"]
-        )
+        self.pose = odom.pose(f"{o}pose.pose")
+        self.twist = odom.twist(f"{o}twist.twist")
         self.contact = contact.wrench(f"{c}wrench")
 
 

@@ -7,7 +7,7 @@
 2. The full three-process loop (sim_node + mic_node + mic_record through mic_run, lockstep), its
    real-time factor, against the same scenario and controller code closed in one process.
 3. Sensor-to-command latency of that loop, as the bridge measures it (from the first sensor
-   message of a tick leaving to the command answering it arriving; sim_node's timing report),
+   message of a tick leaving to the bridge taking the command that answers it; sim_node's timing report),
    against the round trip of a bare rclpy ping-pong of a /joint_states-sized message. The
    recording's figure (command reception minus /joint_states reception at the recorder) is
    printed beside it.
@@ -147,6 +147,11 @@ def inprocess_rtf(scenario_name: str, seconds: float) -> float:
 
     result = inprocess.run(load_scenario(scenario_name), duration=seconds)
     return seconds / result.wall_s
+
+
+def ms(seconds: float | None) -> str:
+    """``seconds`` in milliseconds to 3 decimals; nan when there is no figure."""
+    return f"{1e3 * (seconds if seconds is not None else float('nan')):.3f}"
 
 
 def sim_report(out: Path) -> dict[str, Any]:
@@ -305,9 +310,8 @@ def main() -> int:
             }
             print(
                 f"  {scenario:14s} loop {rtf:5.2f}x   one process {floor:5.2f}x   ratio {rtf / floor:.2f}   "
-                f"sensor-to-command at the bridge median {1e3 * (latency.get('p50') or float('nan')):.3f} ms, "
-                f"p99 {1e3 * (latency.get('p99') or float('nan')):.3f} ms "
-                f"(recorded: median {1e3 * (recorded.get('median') or float('nan')):.3f} ms)"
+                f"sensor-to-command at the bridge median {ms(latency.get('p50'))} ms, "
+                f"p99 {ms(latency.get('p99'))} ms (recorded: median {ms(recorded.get('median'))} ms)"
             )
         size = joint_state_size(14)
         rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
@@ -329,41 +333,40 @@ def main() -> int:
                     f"  {scenario:14s} sensor-to-command median / ping-pong median = {median / np.median(rtts):.2f} (target <= 1.5)"
                 )
         if args.realtime_seconds > 0:
-            for label, extra in (("normal scheduling", ()),):
-                key = "realtime"
-                print(f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s, {label}")
-                out = Path(tmp) / key
-                _, metrics, rss = mic_run(
-                    "dual_arm_box", args.realtime_seconds, out, "--realtime", *extra
-                )
-                report = sim_report(out)
-                growth = {
-                    name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
-                    for name, values in rss.items()
-                    if values
-                }
-                messages = metrics.get("messages", {})
-                results[key] = {
-                    **report,
-                    "missed_ticks": metrics.get("timing", {}).get("missed_ticks"),
-                    "joint_states_recorded": messages.get("/joint_states"),
-                    "commands_recorded": messages.get("/mic/effort_command"),
-                    "rss_growth_mb": growth,
-                    "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
-                }
-                print_realtime(report)
-                latency = report.get("sensor_to_command_s", {})
-                print(
-                    f"  mic_node answered {messages.get('/mic/effort_command')} of {report.get('ticks')} ticks; "
-                    f"sensor-to-command at the bridge median {1e3 * (latency.get('p50') or float('nan')):.3f} ms, "
-                    f"p99 {1e3 * (latency.get('p99') or float('nan')):.3f} ms; "
-                    f"recorded /joint_states {messages.get('/joint_states')}, missed ticks "
-                    f"{results[key]['missed_ticks']}"
-                )
-                print(
-                    "  resident memory growth [MB]: "
-                    + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())
-                )
+            key = "realtime"
+            print(
+                f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s, normal scheduling"
+            )
+            out = Path(tmp) / key
+            _, metrics, rss = mic_run("dual_arm_box", args.realtime_seconds, out, "--realtime")
+            report = sim_report(out)
+            growth = {
+                name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
+                for name, values in rss.items()
+                if values
+            }
+            messages = metrics.get("messages", {})
+            results[key] = {
+                **report,
+                "missed_ticks": metrics.get("timing", {}).get("missed_ticks"),
+                "joint_states_recorded": messages.get("/joint_states"),
+                "commands_recorded": messages.get("/mic/effort_command"),
+                "rss_growth_mb": growth,
+                "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
+            }
+            print_realtime(report)
+            latency = report.get("sensor_to_command_s", {})
+            print(
+                f"  mic_node answered {messages.get('/mic/effort_command')} of {report.get('ticks')} ticks; "
+                f"sensor-to-command at the bridge median {ms(latency.get('p50'))} ms, "
+                f"p99 {ms(latency.get('p99'))} ms; "
+                f"recorded /joint_states {messages.get('/joint_states')}, missed ticks "
+                f"{results[key]['missed_ticks']}"
+            )
+            print(
+                "  resident memory growth [MB]: "
+                + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())
+            )
     if args.json:
         args.json.parent.mkdir(parents=True, exist_ok=True)
         args.json.write_text(json.dumps(results, indent=2))

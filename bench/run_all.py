@@ -97,13 +97,11 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
-    for key, label in (("realtime", "normal scheduling"),):
-        rt = loop.get(key)
-        if not rt or "jitter_s" not in rt:
-            continue
+    rt = loop.get("realtime")
+    if rt and "jitter_s" in rt:
         j = rt["jitter_s"]
         lines.append(
-            f"| real-time mode, dual_arm_box, {label} | {rt['ticks_late']} of {rt['ticks']} ticks late "
+            f"| real-time mode, dual_arm_box, normal scheduling | {rt['ticks_late']} of {rt['ticks']} ticks late "
             f"({fmt(100 * rt['late_fraction'])} %), tick jitter p99 {fmt(j.get('p99'), 1e3, 3)} ms, "
             f"max {fmt(j.get('max'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
         )
@@ -118,15 +116,15 @@ def main() -> int:
             f"{rt['ticks']} ticks, {rt.get('missed_ticks')} missed | - | - | none lost |"
         )
         lines.append(
-            f"| resident memory growth over the real-time run ({label}) | "
+            "| resident memory growth over the real-time run (normal scheduling) | "
             + ", ".join(f"{n} {g:+.1f} MB" for n, g in rt.get("rss_growth_mb", {}).items())
             + " | - | - | < 20 MB |"
         )
-    histograms = [
-        (label, loop[key]["histogram_ms"])
-        for key, label in (("realtime", "normal scheduling"),)
-        if "histogram_ms" in loop.get(key, {})
-    ]
+    histograms = (
+        [("normal scheduling", loop["realtime"]["histogram_ms"])]
+        if "histogram_ms" in loop.get("realtime", {})
+        else []
+    )
     if histograms:
         lines += ["", "Real-time tick jitter |period - 1 ms|, ticks per bin:", ""]
         lines.append("| bin | " + " | ".join(label for label, _ in histograms) + " |")

@@ -627,7 +627,7 @@ class MicNode(Node):
         twist = np.concatenate([_vector3(msg.twist.linear), _vector3(msg.twist.angular)])
         accel = np.concatenate([_vector3(msg.accel.linear), _vector3(msg.accel.angular)])
         position = _vector3(p.position)
-        if not all(np.all(np.isfinite(a)) for a in (twist, accel, position)):
+        if not all(all_finite(a) for a in (twist, accel, position)):
             self._refuse(topics.OBJECT_REFERENCE, "non-finite reference")
             return
         self.trajectory = ReferenceHold(RigidMotion(position, rotation, twist, accel))
@@ -818,7 +818,7 @@ class MicNode(Node):
                 efforts = self._gravity(arms_q)
         if output is None:
             self._law_interrupted = True
-        if not all(np.all(np.isfinite(e)) for e in efforts):  # the last guard before the wire
+        if not all(all_finite(e) for e in efforts):  # the last guard before the wire
             status |= MicState.STATUS_NONFINITE_OUTPUT
             efforts = [np.zeros_like(e) for e in efforts]
         self._publish(stamp, efforts, output, status, time.perf_counter() - started)

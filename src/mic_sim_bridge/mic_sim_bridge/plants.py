@@ -478,17 +478,31 @@ class MultibodyPlant:
         return np.asarray(pos), _matrix(quat), np.array(lin + ang)
 
     def _ee_frame(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pose and twist of the end-effector (tool) frame, world."""
+        """Pose and twist of the end-effector (tool) frame, world. Called for every arm at every
+        physics step: the 3-vector algebra is done in floats (a numpy call per 3-vector costs
+        more than the arithmetic)."""
         state = pb.getLinkState(
             arm.body, arm.ee_link, computeLinkVelocity=1, physicsClientId=self._client
         )
         R_link = _matrix(state[5])
-        offset = R_link @ arm.spec.ee_offset_position
-        position = np.asarray(state[4]) + offset
-        # getLinkState's velocity is of the link's centre of mass: move it to the tool point.
-        w = np.asarray(state[7])
-        v = np.asarray(state[6]) + cross(w, position - np.asarray(state[0]))
-        return position, R_link @ arm.spec.ee_offset_rotation, np.concatenate([v, w])
+        position = R_link.dot(arm.spec.ee_offset_position)
+        position += state[4]
+        # getLinkState's velocity is of the link's centre of mass (state[0]): move it to the
+        # tool point, v + w x (p - c).
+        (p0, p1, p2), (c0, c1, c2) = position.tolist(), state[0]
+        (v0, v1, v2), (w0, w1, w2) = state[6], state[7]
+        d0, d1, d2 = p0 - c0, p1 - c1, p2 - c2
+        twist = np.array(
+            [
+                v0 + (w1 * d2 - w2 * d1),
+                v1 + (w2 * d0 - w0 * d2),
+                v2 + (w0 * d1 - w1 * d0),
+                w0,
+                w1,
+                w2,
+            ]
+        )
+        return position, R_link.dot(arm.spec.ee_offset_rotation), twist
 
     def _joint_state(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray]:
         states = pb.getJointStates(arm.body, arm.joints, physicsClientId=self._client)
@@ -505,21 +519,22 @@ class MultibodyPlant:
         object at the grasp point; stiffness and damping act along the grasp frame's axes."""
         obj_pos, obj_rot, obj_twist = obj
         ee_pos, ee_rot, ee_twist = ee
-        r = obj_rot @ grasp.position
-        g_pos, g_rot = obj_pos + r, obj_rot @ grasp.rotation
-        g_vel = obj_twist[:3] + cross(obj_twist[3:], r)
-        # In grasp-frame coordinates: (displacement, rotation, rates), scaled, back to world.
-        local = np.concatenate(
-            [
-                g_rot.T @ (ee_pos - g_pos),
-                g_rot.T @ rotation_vector(ee_rot @ g_rot.T),
-            ]
-        )
-        local_rate = np.concatenate(
-            [g_rot.T @ (ee_twist[:3] - g_vel), g_rot.T @ (ee_twist[3:] - obj_twist[3:])]
-        )
-        w = grasp.stiffness * local + grasp.damping * local_rate
-        return np.concatenate([g_rot @ w[:3], g_rot @ w[3:]])
+        r = obj_rot.dot(grasp.position)
+        g_rot = obj_rot.dot(grasp.rotation)
+        # World-frame errors of the end-effector frame against the grasp frame, one per row:
+        # displacement, rotation vector, velocity (of the grasp point: v + w x r), angular rate.
+        errors = np.empty((4, 3))
+        errors[0] = ee_pos - obj_pos - r
+        errors[1] = rotation_vector(ee_rot.dot(g_rot.T))
+        errors[2:] = (ee_twist - obj_twist).reshape(2, 3)
+        (r0, r1, r2), (w0, w1, w2) = r.tolist(), obj_twist[3:].tolist()
+        errors[2, 0] -= w1 * r2 - w2 * r1
+        errors[2, 1] -= w2 * r0 - w0 * r2
+        errors[2, 2] -= w0 * r1 - w1 * r0
+        # In grasp-frame coordinates (row-wise g_rot^T e), scaled per axis, back to world.
+        local = errors.dot(g_rot)
+        w = grasp.stiffness.reshape(2, 3) * local[:2] + grasp.damping.reshape(2, 3) * local[2:]
+        return w.dot(g_rot.T).ravel()
 
     def _penalty_contact(self, obj: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
         """Wall penalty on the box's eight corners, as a wrench on the object at its COM."""
@@ -531,7 +546,7 @@ class MultibodyPlant:
         r = self._corners @ obj_rot.T  # (8, 3) corners from the COM, world
         depth = (wall.position - obj_pos - r) @ wall.normal
         touching = depth > 0.0
-        if not np.any(touching):
+        if not touching.any():
             return wrench
         r = r[touching]
         n, w = wall.normal, obj_twist[3:]
@@ -608,7 +623,7 @@ class MultibodyPlant:
                 )
             if self._wall_body is None:
                 contact = self._penalty_contact(obj)
-                if np.any(contact):
+                if contact.any():
                     pb.applyExternalForce(
                         self._box,
                         -1,

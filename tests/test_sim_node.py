@@ -239,9 +239,11 @@ def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
     assert 0.0 < latency["p50"] <= latency["p99"] <= latency["max"] < 5.0
 
 
-def test_two_lockstep_runs_give_bitwise_identical_sensor_streams(
+def test_two_lockstep_runs_give_bitwise_identical_sensor_streams_whichever_way_the_bridge_waits(
     procs: Processes, probe: TopicProbe, tmp_path: Path
 ) -> None:
+    """The first run blocks in the executor (wait:=sleep), the second polls (wait:=poll):
+    how the bridge waits changes nothing of what it computes."""
     # Noise on: the seeded noise must repeat too.
     data = read_yaml((REPO / "config/scenarios/dual_arm_box.yaml").read_text())
     data["sensors"] = {
@@ -257,10 +259,10 @@ def test_two_lockstep_runs_give_bitwise_identical_sensor_streams(
     raw_joints = probe.subscribe(topics.JOINT_STATES, JointState, raw=True)
     raw_odom = probe.subscribe(topics.OBJECT_ODOM, Odometry, raw=True)
     raw_wrench = probe.subscribe(topics.ft_wrench("left"), WrenchStamped, raw=True)
-    for _run in range(2):
+    for wait in ("sleep", "poll"):
         for store in (raw_joints, raw_odom, raw_wrench):
             store.clear()
-        sim = start_sim(procs, scenario, "max_ticks:=300", probe=probe)
+        sim = start_sim(procs, scenario, "max_ticks:=300", f"wait:={wait}", probe=probe)
         echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
 
         def reached_tick_300() -> bool:
@@ -414,12 +416,14 @@ def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
         ("mode:=7", "parameter 'mode': Trying to set parameter"),
         ("clock_period_ticks:=0", "parameter 'clock_period_ticks' must be >= 1, got 0"),
         ("mode:=fast", "parameter 'mode' must be lockstep or realtime, got 'fast'"),
+        ("wait:=spin", "parameter 'wait' must be sleep or poll, got 'spin'"),
+        ("wait:=poll executor:=events", "wait:=poll needs executor:=single"),
     ],
 )
 def test_a_bad_parameter_stops_sim_node_with_one_line_naming_it(
     procs: Processes, param: str, message: str
 ) -> None:
-    sim = start_sim(procs, "paper_1dof", param)
+    sim = start_sim(procs, "paper_1dof", *param.split())
     assert sim.wait(timeout=30) == 2
     err = sim.stderr().strip()
     assert message in err, err

@@ -258,6 +258,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "(sim_node, mic_node) shares one core and mic_record gets the others (measured slower "
         "on 2 cores: 0.47x vs 0.55x real time, dual_arm_box)",
     )
+    parser.add_argument(
+        "--sim-wait",
+        choices=("poll", "sleep"),
+        default="poll",
+        help="poll (default): sim_node waits for commands and ticks busy (one core busy; "
+        "measured on 2 cores, dual_arm_box: lockstep 0.72x -> 0.77x real time, real time 37 %% "
+        "-> 11 %% late ticks); sleep: it blocks in its executor",
+    )
     args = parser.parse_args(argv)
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
@@ -416,6 +424,8 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"max_ticks:={ticks}",
                     "-p",
                     "status_period_ticks:=100",
+                    "-p",
+                    f"wait:={args.sim_wait}",
                     "-p",
                     f"timing_report:={out_dir / 'sim_timing.json'}",
                 ],

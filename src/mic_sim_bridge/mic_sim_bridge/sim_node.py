@@ -46,6 +46,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray, Header
@@ -70,6 +71,8 @@ from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
+# wait:=poll: how often the executor is spun for what is not a command (status, parameters).
+POLL_SPIN_PERIOD_S = 0.002
 SENT_TICKS = 256  # ticks whose send time is kept, for the sensor-to-command time of late answers
 
 
@@ -102,7 +105,29 @@ class SimNode(Node):
         self.max_ticks = self._param(
             "max_ticks", 0, "stop after this many ticks (0: the scenario's duration)", minimum=0
         )
-        self.executor_kind = self._param("executor", "events", "events | single")
+        self.wait = self._param(
+            "wait",
+            "sleep",
+            "how the bridge waits for commands and for the next real-time tick: sleep (blocks "
+            "in the executor) or poll (takes the commands as they come, busy, and spins the "
+            "executor for everything else every 2 ms: it keeps one core busy and warm; on this "
+            "suite's 2-core VM an idle core makes the next tick's work ~1.5x slower)",
+        )
+        self.executor_kind = self._param(
+            "executor", "", "events | single; empty: events (wait:=sleep), single (wait:=poll)"
+        )
+        if self.wait not in ("sleep", "poll"):
+            raise StartupError(
+                f"sim_node: parameter 'wait' must be sleep or poll, got {self.wait!r}"
+            )
+        self.polling = self.wait == "poll"
+        if not self.executor_kind:
+            self.executor_kind = "single" if self.polling else "events"
+        if self.polling and self.executor_kind == "events":
+            raise StartupError(
+                "sim_node: wait:=poll needs executor:=single (the events executor queues an "
+                "event for every message that polling takes past it)"
+            )
         self.timing_report_path = self._param(
             "timing_report",
             "",
@@ -170,14 +195,18 @@ class SimNode(Node):
         self.pub_odom = self.create_publisher(Odometry, topics.OBJECT_ODOM, QOS)
         self.pub_contact = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, QOS)
         self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, QOS)
-        for arm in self.scenario.arms:
+        # The command subscriptions, which wait:=poll takes from directly (see take_commands).
+        self._command_subscriptions: list[Subscription] = [
             self.create_subscription(
                 Float64MultiArray,
                 topics.effort_commands(arm.name),
                 self._arm_callback(arm.name),
                 QOS,
             )
-        self.create_subscription(
+            for arm in self.scenario.arms
+        ]
+        self._spun_wall = 0.0
+        stamped = self.create_subscription(
             EffortCommand,
             topics.EFFORT_COMMAND,
             raw_input_callback(
@@ -189,6 +218,7 @@ class SimNode(Node):
             QOS,
             raw=True,
         )
+        self._command_subscriptions.append(stamped)
 
         self._last_error_wall: dict[str, float] = {}
         self._sensor_tick = -1
@@ -302,6 +332,37 @@ class SimNode(Node):
         if warning:
             self._throttled("clipped", warning, rejected=False)
         return True
+
+    # ----------------------------------------------------------------- waiting
+    def wait_once(self, executor: Any, timeout_s: float) -> None:
+        """Handle what arrives: with wait:=sleep, whatever comes within ``timeout_s`` [s, wall]
+        (one executor spin); with wait:=poll, the commands waiting now, without blocking, and
+        the executor's other work (status, parameters) once every POLL_SPIN_PERIOD_S."""
+        if not self.polling:
+            executor.spin_once(timeout_sec=timeout_s)
+            return
+        self.take_commands()
+        now = time.monotonic()
+        if now - self._spun_wall >= POLL_SPIN_PERIOD_S:
+            self._spun_wall = now
+            executor.spin_once(timeout_sec=0.0)
+
+    def take_commands(self) -> int:
+        """Take every message waiting on the command subscriptions, as an executor does
+        (``take_message`` on the subscription's handle), and hand each to its callback; how
+        many were taken."""
+        taken = 0
+        for subscription in self._command_subscriptions:
+            while True:
+                with subscription.handle:
+                    message = subscription.handle.take_message(
+                        subscription.msg_type, subscription.raw
+                    )
+                if message is None:
+                    break
+                subscription.callback(message[0])
+                taken += 1
+        return taken
 
     # ----------------------------------------------------------------- sensors
     def now_ns(self) -> int:
@@ -494,7 +555,7 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
         sent = node._published_wall
         stamp = node.now_ns()
         while not stop.requested:
-            executor.spin_once(timeout_sec=0.005)
+            node.wait_once(executor, 0.005)
             if node._stamped_seen and node.commands.complete_for(stamp):
                 break
             if not node._stamped_seen and node.commands.all_received_since(sent):
@@ -527,7 +588,10 @@ def drain_commands(node: SimNode, executor: Any, limit: int = 64) -> None:
     """Take every command already received, before a late real-time step: without it a bridge
     that runs late never spins and acts on ever older commands (it did: 12-75 ms behind).
     (An idle ``spin_once(0)`` of this rclpy's EventsExecutor costs ~90 us: on time, the wait
-    for the tick does the taking.)"""
+    for the tick does the taking.) With wait:=poll the commands are taken directly."""
+    if node.polling:
+        node.take_commands()
+        return
     for _ in range(limit):
         seen = node.commands_seen
         executor.spin_once(timeout_sec=0.0)
@@ -549,7 +613,7 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
             remaining = next_tick - time.monotonic()
             if remaining <= 0.0:
                 break
-            executor.spin_once(timeout_sec=min(remaining, 0.002) if remaining > 2e-4 else 0.0)
+            node.wait_once(executor, min(remaining, 0.002) if remaining > 2e-4 else 0.0)
             waited = True
         if not waited:  # late: no time to wait in, but what has arrived is taken
             drain_commands(node, executor)

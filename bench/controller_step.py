@@ -11,6 +11,8 @@ Figures (per call, median and p99):
 Floor, in the same loop on the same states: the Pinocchio calls a tick needs for both arms
 (forwardKinematics with v and a = 0, updateFramePlacement, getFrameClassicalAcceleration,
 computeJointJacobians, getFrameJacobian, crba, computeMinverse, nonLinearEffects).
+Then MIC ``step()`` and the floor once more on the first 1000 states, each call after a 1 ms
+sleep, as between the loop's ticks (an idle core of this VM loses its caches).
 
 Usage: ``python bench/controller_step.py [--ticks N] [--runs N] [--json out.json] [--profile mic]``
 """
@@ -51,6 +53,8 @@ IIWA_URDF = os.path.join(pybullet_data.getDataPath(), "kuka_iiwa/model.urdf")
 EE_FRAME = "lbr_iiwa_link_7"
 DT = 1e-3  # [s], 1 kHz
 TARGET_RATIO = 3.0
+IDLE_S = 1e-3  # [s], the sleep before each call of the "after 1 ms asleep" figures
+ASLEEP_TICKS = 1000
 
 BOX_MASS = 2.0  # [kg]
 BOX_SIZE = np.array([0.3, 0.2, 0.2])  # [m]
@@ -238,10 +242,25 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
             if k >= warmup:
                 durations[name].append(elapsed)
     floor_timing = Timing.from_ns("pinocchio calls, 2 arms", durations["floor"])
+    # As in the loop, where the controller sleeps ~1 ms between ticks: on this VM an idle core
+    # loses what its caches held, and the next call runs slower. Floor and step alike.
+    asleep: dict[str, list[int]] = {"floor": [], "mic": []}
+    for inp in inputs[warmup : warmup + ASLEEP_TICKS]:
+        for name, samples in asleep.items():
+            time.sleep(IDLE_S)
+            start = clock()
+            measured[name](inp)
+            samples.append(clock() - start)
+    asleep_floor = Timing.from_ns("pinocchio calls, after 1 ms asleep", asleep["floor"])
     return [
         Row(Timing.from_ns("MIC step() (2 arms)", durations["mic"]), floor_timing, TARGET_RATIO),
         Row(Timing.from_ns("OIC step() (2 arms)", durations["oic"]), floor_timing, TARGET_RATIO),
         Row(Timing.from_ns("ArmModel.compute x 2 arms", durations["compute"]), floor_timing),
+        Row(
+            Timing.from_ns("MIC step(), after 1 ms asleep", asleep["mic"]),
+            asleep_floor,
+            TARGET_RATIO,
+        ),
     ]
 
 

@@ -14,6 +14,7 @@ import yaml
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.serialization import deserialize_message
+from rosgraph_msgs.msg import Clock
 from scipy.integrate import solve_ivp
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -447,3 +448,23 @@ def test_sim_node_stops_cleanly_on_sigint(procs: Processes, probe: TopicProbe) -
     sim.signal(signal.SIGINT)
     assert sim.wait(timeout=15) == 0
     assert "Traceback" not in sim.output()
+
+
+def test_real_time_waits_for_the_named_subscriber_and_then_misses_no_tick(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """start_after_subscriber: no step (no /clock) while that node does not subscribe to the
+    sensor topics; once it does, its first /joint_states is tick 0 and none is skipped."""
+    clock = probe.subscribe(topics.CLOCK, Clock)
+    sim = start_sim(
+        procs, "paper_1dof", "mode:=realtime", f"start_after_subscriber:={probe.node.get_name()}"
+    )
+    assert not probe.spin_until(lambda: len(clock) > 0, 3.0, [sim])
+    joints = probe.subscribe(topics.JOINT_STATES, JointState)
+    for topic in (topics.ft_wrench("arm"), topics.CONTACT_WRENCH):
+        probe.subscribe(topic, WrenchStamped)
+    probe.subscribe(topics.OBJECT_ODOM, Odometry)
+    assert probe.spin_until(lambda: len(joints) >= 200, 30.0, [sim]), sim.output()[-2000:]
+    ticks = [round(stamp_s(m) * 1000) for m in joints[:200]]
+    assert ticks == list(range(200))
+    assert "subscribes to the sensor topics: stepping" in sim.output()

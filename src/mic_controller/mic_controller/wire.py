@@ -43,7 +43,7 @@ def _size_code(type_name: str) -> tuple[int, str]:
     return size, "<" + code
 
 
-def type_name_of(msg_type: type) -> str:
+def type_name_of(msg_type: Any) -> str:
     """``"pkg/msg/Type"`` of a rosidl Python message class."""
     package = msg_type.__module__.split(".", 1)[0]
     return f"{package}/msg/{msg_type.__name__}"

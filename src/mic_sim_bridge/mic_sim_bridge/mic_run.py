@@ -427,6 +427,8 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     "-p",
                     f"wait:={args.sim_wait}",
                     "-p",
+                    "start_after_subscriber:=mic_record",
+                    "-p",
                     f"timing_report:={out_dir / 'sim_timing.json'}",
                 ],
                 pair_cpus,

@@ -62,7 +62,7 @@ from mic_controller.ros_runtime import (
     shutdown,
 )
 from mic_controller.scenario import Scenario, ScenarioError, load_scenario
-from mic_controller.wire import WireImage, raw_input_callback
+from mic_controller.wire import WireImage, raw_input_callback, type_name_of
 from mic_msgs.msg import EffortCommand, SimSensors, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
@@ -71,6 +71,7 @@ from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
+START_PATIENCE_S = 5.0  # real time, start_after_subscriber: warn once after waiting this long
 # wait:=poll: how often the executor is spun for what is not a command (status, parameters).
 POLL_SPIN_PERIOD_S = 0.002
 SENT_TICKS = 256  # ticks whose send time is kept, for the sensor-to-command time of late answers
@@ -115,6 +116,14 @@ class SimNode(Node):
         )
         self.executor_kind = self._param(
             "executor", "", "events | single; empty: events (wait:=sleep), single (wait:=poll)"
+        )
+        self.start_after_subscriber = self._param(
+            "start_after_subscriber",
+            "",
+            "real time: the first step waits until the node of this name (e.g. mic_record) "
+            "subscribes to /joint_states, the wrist wrenches, /object/odom and "
+            "/sim/contact_wrench, and each of those publishers has matched it: no tick goes by "
+            "unrecorded (lockstep steps on the first command anyway); empty: step at once",
         )
         if self.wait not in ("sleep", "poll"):
             raise StartupError(
@@ -334,6 +343,22 @@ class SimNode(Node):
         return True
 
     # ----------------------------------------------------------------- waiting
+    def subscriber_listening(self) -> bool:
+        """``start_after_subscriber`` subscribes to each separate sensor topic, and each of
+        their publishers has matched every subscription of its type the graph shows."""
+        for pub in self._sensor_publishers[1:]:
+            type_name = type_name_of(pub.msg_type)
+            infos = [
+                info
+                for info in self.get_subscriptions_info_by_topic(pub.topic_name)
+                if info.topic_type == type_name
+            ]
+            if not any(info.node_name == self.start_after_subscriber for info in infos):
+                return False
+            if pub.get_subscription_count() < len(infos):
+                return False
+        return True
+
     def wait_once(self, executor: Any, timeout_s: float) -> None:
         """Handle what arrives: with wait:=sleep, whatever comes within ``timeout_s`` [s, wall]
         (one executor spin); with wait:=poll, the commands waiting now, without blocking, and
@@ -604,6 +629,21 @@ def drain_commands(node: SimNode, executor: Any, limit: int = 64) -> None:
 def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     """Step on the wall clock at the control rate with the latest commands held."""
     period = node.period_ns * 1e-9
+    if node.start_after_subscriber:
+        waiting_since = time.monotonic()
+        warned = False
+        while not stop.requested and rclpy.utilities.ok() and not node.subscriber_listening():
+            executor.spin_once(timeout_sec=0.05)
+            if not warned and time.monotonic() - waiting_since > START_PATIENCE_S:
+                warned = True
+                node.get_logger().warning(
+                    f"not stepping yet: waiting for node '{node.start_after_subscriber}' to "
+                    "subscribe to the sensor topics (parameter start_after_subscriber)"
+                )
+        if not stop.requested:
+            node.get_logger().info(
+                f"{node.start_after_subscriber} subscribes to the sensor topics: stepping"
+            )
     next_tick = time.monotonic()
     last_start = None
     node.publish_sensors()

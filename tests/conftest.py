@@ -12,6 +12,8 @@ import rclpy
 from rclpy.context import Context
 
 from harness import Processes, TopicProbe, fastdds_shm_files, private_domain_id
+from mic_controller.scenario import load_scenario
+from mic_sim_bridge.plants import MultibodyPlant, make_plant
 
 
 def pytest_configure(config: pytest.Config) -> None:
@@ -83,3 +85,14 @@ def probe(rclpy_context: Context) -> Iterator[TopicProbe]:
         yield p
     finally:
         p.close()
+
+
+@pytest.fixture(scope="module")
+def dual_arm_plant() -> Iterator[MultibodyPlant]:
+    """The dual_arm_box plant (PyBullet, in this process), one per test module."""
+    plant = make_plant(load_scenario("dual_arm_box"))
+    assert isinstance(plant, MultibodyPlant)
+    try:
+        yield plant
+    finally:
+        plant.close()

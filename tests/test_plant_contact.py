@@ -3,24 +3,16 @@ against the per-corner sum written out, for poses and twists that touch the wall
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mic_controller.scenario import load_scenario
-from mic_sim_bridge.plants import MultibodyPlant, make_plant
+from mic_sim_bridge.plants import MultibodyPlant
 
 
 @pytest.fixture(scope="module")
-def plant() -> Iterator[MultibodyPlant]:
-    p = make_plant(load_scenario("dual_arm_box"))
-    assert isinstance(p, MultibodyPlant)
-    try:
-        yield p
-    finally:
-        p.close()
+def plant(dual_arm_plant: MultibodyPlant) -> MultibodyPlant:
+    return dual_arm_plant
 
 
 def per_corner_sum(

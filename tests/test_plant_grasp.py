@@ -5,25 +5,19 @@ scipy's rotation vectors, for random poses, twists and joint states."""
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Iterator
 
 import numpy as np
 import pybullet as pb
 import pytest
 from scipy.spatial.transform import Rotation
 
-from mic_controller.scenario import GraspSpec, load_scenario
-from mic_sim_bridge.plants import MultibodyPlant, make_plant
+from mic_controller.scenario import GraspSpec
+from mic_sim_bridge.plants import MultibodyPlant
 
 
 @pytest.fixture(scope="module")
-def plant() -> Iterator[MultibodyPlant]:
-    p = make_plant(load_scenario("dual_arm_box"))
-    assert isinstance(p, MultibodyPlant)
-    try:
-        yield p
-    finally:
-        p.close()
+def plant(dual_arm_plant: MultibodyPlant) -> MultibodyPlant:
+    return dual_arm_plant
 
 
 def reference_wrench(

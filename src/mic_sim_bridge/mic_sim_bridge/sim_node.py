@@ -33,6 +33,7 @@ so; control resumes when commands return.
 from __future__ import annotations
 
 import json
+import os
 import sys
 import time
 from dataclasses import replace
@@ -361,14 +362,15 @@ class SimNode(Node):
 
     def wait_once(self, executor: Any, timeout_s: float) -> None:
         """Handle what arrives: with wait:=sleep, whatever comes within ``timeout_s`` [s, wall]
-        (one executor spin); with wait:=poll, the commands waiting now, without blocking, and
-        the executor's other work (status, parameters) once every POLL_SPIN_PERIOD_S. Until the
+        (one executor spin); with wait:=poll, the commands waiting now, without blocking (the
+        core yielded to any other runnable thread when there are none), and the executor's other work (status, parameters) once every POLL_SPIN_PERIOD_S. Until the
         first command has come, wait:=poll sleeps too: the processes still starting up (the
         controller, the recorder) get both cores."""
         if not self.polling or self.commands_seen == 0:
             executor.spin_once(timeout_sec=timeout_s)
             return
-        self.take_commands()
+        if not self.take_commands():
+            os.sched_yield()  # nothing yet: let this core's other threads run (DDS delivery)
         now = time.monotonic()
         if now - self._spun_wall >= POLL_SPIN_PERIOD_S:
             self._spun_wall = now

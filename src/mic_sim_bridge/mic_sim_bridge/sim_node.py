@@ -363,9 +363,10 @@ class SimNode(Node):
     def wait_once(self, executor: Any, timeout_s: float) -> None:
         """Handle what arrives: with wait:=sleep, whatever comes within ``timeout_s`` [s, wall]
         (one executor spin); with wait:=poll, the commands waiting now, without blocking (the
-        core yielded to any other runnable thread when there are none), and the executor's other work (status, parameters) once every POLL_SPIN_PERIOD_S. Until the
-        first command has come, wait:=poll sleeps too: the processes still starting up (the
-        controller, the recorder) get both cores."""
+        core yielded to any other runnable thread when there are none), and the executor's
+        other work (status, parameters) once every POLL_SPIN_PERIOD_S. Until the first command
+        has come, wait:=poll sleeps too: the processes still starting up (the controller, the
+        recorder) get both cores."""
         if not self.polling or self.commands_seen == 0:
             executor.spin_once(timeout_sec=timeout_s)
             return

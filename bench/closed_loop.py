@@ -313,6 +313,21 @@ def main() -> int:
                 f"sensor-to-command at the bridge median {ms(latency.get('p50'))} ms, "
                 f"p99 {ms(latency.get('p99'))} ms (recorded: median {ms(recorded.get('median'))} ms)"
             )
+            # The lever mic_run pulls by default, measured in the same run: the bridge blocking
+            # in its executor instead of polling (sim_node wait:=sleep).
+            blocking = Path(tmp) / f"{scenario}_sleep"
+            rtf_sleep, _, _ = mic_run(scenario, args.seconds, blocking, "--sim-wait", "sleep")
+            latency_sleep = sim_report(blocking).get("sensor_to_command_s", {})
+            results[f"loop_{scenario}_sleep"] = {
+                "rtf": rtf_sleep,
+                "latency_median_s": latency_sleep.get("p50"),
+                "latency_p99_s": latency_sleep.get("p99"),
+            }
+            print(
+                f"  {scenario:14s} the same with the bridge blocking (--sim-wait sleep): "
+                f"{rtf_sleep:5.2f}x, sensor-to-command median {ms(latency_sleep.get('p50'))} ms, "
+                f"p99 {ms(latency_sleep.get('p99'))} ms"
+            )
         size = joint_state_size(14)
         rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
         results["ping_pong"] = {

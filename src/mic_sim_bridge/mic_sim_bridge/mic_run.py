@@ -263,10 +263,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         choices=("poll", "sleep"),
         default="poll",
         help="poll (default): sim_node waits for commands and ticks busy (one core busy; "
-        "measured on 2 cores, dual_arm_box: lockstep 0.72x -> 0.77x real time, real time 37 %% "
-        "-> 11 %% late ticks); sleep: it blocks in its executor",
+        "measured on 2 cores, dual_arm_box: lockstep ~10 %% faster, real time 38-49 %% -> "
+        "7-17 %% late ticks); sleep: it blocks in its executor",
     )
     args = parser.parse_args(argv)
+    if args.cpu_placement == "pair" and args.sim_wait == "poll":
+        parser.error(
+            "--cpu-placement pair puts sim_node and mic_node on one core, where a polling "
+            "bridge would take it from the controller: use it with --sim-wait sleep"
+        )
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
     return args

@@ -58,9 +58,15 @@ from mic_controller.core.laws import (
 from mic_controller.core.spatial import quaternion_from_rotation, rotation_from_quaternion
 from mic_controller.core.trajectory import RigidMotion, Trajectory
 from mic_controller.core.validation import all_finite
-from mic_controller.ros_runtime import StartupError, declare_checked, run_node
+from mic_controller.ros_runtime import (
+    StartupError,
+    declare_checked,
+    matchable_subscriptions,
+    run_node,
+    subscriber_listens,
+)
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
-from mic_controller.wire import WireImage, raw_input_callback, type_name_of
+from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -701,27 +707,12 @@ class MicNode(Node):
         if stamp > self._last_tick_ns and self._gate_open:  # _check_liveness opens it
             self._tick(stamp)
 
-    def _matchable_subscriptions(self, pub: Any) -> list[Any]:
-        """The graph's subscriptions to ``pub``'s topic that can match it: of its type.
-        (rclpy's qos_check_compatible is no help: on the graph's QoS of a remote reader it
-        reports errors that are not.)"""
-        type_name = type_name_of(pub.msg_type)
-        return [
-            info
-            for info in self.get_subscriptions_info_by_topic(pub.topic_name)
-            if info.topic_type == type_name
-        ]
-
     def _subscriber_is_listening(self) -> bool:
         """``wait_for_subscriber`` subscribes to both outputs, and each publisher has matched
         every subscription the graph shows (so the first command reaches it). Then the gate
         stays open."""
-        for pub in (self.pub_cmd, self.pub_state):
-            infos = self._matchable_subscriptions(pub)
-            if not any(info.node_name == self.wait_for_subscriber for info in infos):
-                return False
-            if pub.get_subscription_count() < len(infos):
-                return False
+        if not subscriber_listens(self, (self.pub_cmd, self.pub_state), self.wait_for_subscriber):
+            return False
         self._gate_open = True
         self.get_logger().info(
             f"{self.wait_for_subscriber} subscribes to {topics.EFFORT_COMMAND} and "
@@ -740,7 +731,7 @@ class MicNode(Node):
                 self._warned.add("gate")
                 matched = ", ".join(
                     f"{pub.topic_name}: {pub.get_subscription_count()} matched of "
-                    f"{len(self._matchable_subscriptions(pub))} subscriptions"
+                    f"{len(matchable_subscriptions(self, pub))} subscriptions"
                     for pub in (self.pub_cmd, self.pub_state)
                 )
                 self.get_logger().warning(

@@ -6,7 +6,7 @@ import gc
 import math
 import signal
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import rclpy
@@ -14,6 +14,8 @@ import rclpy.utilities
 from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+
+from mic_controller.wire import type_name_of
 
 
 class StopRequest:
@@ -38,6 +40,31 @@ def init_ros(args: list[str] | None) -> StopRequest:
     """rclpy.init without rclpy's own signal handlers, and ours instead."""
     rclpy.init(args=args, signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
     return StopRequest()
+
+
+def matchable_subscriptions(node: Node, publisher: Any) -> list[Any]:
+    """The graph's subscriptions to ``publisher``'s topic that can match it: of its type.
+    (rclpy's qos_check_compatible is no help: on the graph's QoS of a remote reader it reports
+    errors that are not.)"""
+    type_name = type_name_of(publisher.msg_type)
+    return [
+        info
+        for info in node.get_subscriptions_info_by_topic(publisher.topic_name)
+        if info.topic_type == type_name
+    ]
+
+
+def subscriber_listens(node: Node, publishers: Sequence[Any], subscriber: str) -> bool:
+    """The node named ``subscriber`` subscribes to the topic of each of ``node``'s
+    ``publishers``, and each publisher has matched every subscription of its type the graph
+    shows: what it publishes next reaches that node."""
+    for publisher in publishers:
+        infos = matchable_subscriptions(node, publisher)
+        if not any(info.node_name == subscriber for info in infos):
+            return False
+        if publisher.get_subscription_count() < len(infos):
+            return False
+    return True
 
 
 def make_executor(kind: str = "events") -> Executor:

@@ -61,9 +61,10 @@ from mic_controller.ros_runtime import (
     init_ros,
     make_executor,
     shutdown,
+    subscriber_listens,
 )
 from mic_controller.scenario import Scenario, ScenarioError, load_scenario
-from mic_controller.wire import WireImage, raw_input_callback, type_name_of
+from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, SimSensors, SimStatus
 from mic_sim_bridge.commands import CommandBook, CommandRejected, Watchdog
 from mic_sim_bridge.plants import Measurement, PlantError, make_plant
@@ -344,22 +345,6 @@ class SimNode(Node):
         return True
 
     # ----------------------------------------------------------------- waiting
-    def subscriber_listening(self) -> bool:
-        """``start_after_subscriber`` subscribes to each separate sensor topic, and each of
-        their publishers has matched every subscription of its type the graph shows."""
-        for pub in self._sensor_publishers[1:]:
-            type_name = type_name_of(pub.msg_type)
-            infos = [
-                info
-                for info in self.get_subscriptions_info_by_topic(pub.topic_name)
-                if info.topic_type == type_name
-            ]
-            if not any(info.node_name == self.start_after_subscriber for info in infos):
-                return False
-            if pub.get_subscription_count() < len(infos):
-                return False
-        return True
-
     def wait_once(self, executor: Any, timeout_s: float) -> None:
         """Handle what arrives: with wait:=sleep, whatever comes within ``timeout_s`` [s, wall]
         (one executor spin); with wait:=poll, the commands waiting now, without blocking (the
@@ -633,9 +618,14 @@ def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     """Step on the wall clock at the control rate with the latest commands held."""
     period = node.period_ns * 1e-9
     if node.start_after_subscriber:
+        separate = node._sensor_publishers[1:]  # the sensor topics, /sim/sensors apart
         waiting_since = time.monotonic()
         warned = False
-        while not stop.requested and rclpy.utilities.ok() and not node.subscriber_listening():
+        while (
+            not stop.requested
+            and rclpy.utilities.ok()
+            and not subscriber_listens(node, separate, node.start_after_subscriber)
+        ):
             executor.spin_once(timeout_sec=0.05)
             if not warned and time.monotonic() - waiting_since > START_PATIENCE_S:
                 warned = True

@@ -6,7 +6,8 @@ grasped at its -x and +x faces. One :class:`CooperativeController` per law (mic,
 contact estimator fd1, 1 kHz ticks with slowly varying measured states.
 
 Figures (per call, median and p99):
-- ``step()`` of the MIC and of the OIC controller;
+- ``step()`` of the MIC and of the OIC controller (the compiled tick, core.tick_kernel);
+- ``step()`` of the MIC controller with ``compiled=False`` (the numpy reference it replaces);
 - ``ArmModel.compute`` for both arms (the part of the tick the arm model owns).
 Floor, in the same loop on the same states: the Pinocchio calls a tick needs for both arms
 (forwardKinematics with v and a = 0, updateFramePlacement, getFrameClassicalAcceleration,
@@ -131,7 +132,7 @@ def make_arms() -> list[ArmModel]:
     return arms
 
 
-def make_controller(arms: list[ArmModel], law: Law) -> CooperativeController:
+def make_controller(arms: list[ArmModel], law: Law, compiled: bool = True) -> CooperativeController:
     obj = box_object()
     object_gains = ImpedanceGains.from_values(
         [2.0, 2.0, 2.0, 0.05, 0.05, 0.05], [60.0] * 3 + [1.5] * 3, [400.0] * 3 + [10.0] * 3
@@ -140,7 +141,14 @@ def make_controller(arms: list[ArmModel], law: Law) -> CooperativeController:
         [2.0, 2.0, 2.0, 0.05, 0.05, 0.05], [80.0] * 3 + [2.0] * 3, [800.0] * 3 + [20.0] * 3
     )
     return CooperativeController(
-        arms, obj, grasps(), object_gains, ee_gains, ContactEstimator(obj, "fd1"), law
+        arms,
+        obj,
+        grasps(),
+        object_gains,
+        ee_gains,
+        ContactEstimator(obj, "fd1"),
+        law,
+        compiled=compiled,
     )
 
 
@@ -219,6 +227,7 @@ def run(ticks: int, warmup: int, runs: int = 1) -> list[list[Row]]:
 
 def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) -> list[Row]:
     controllers = {law: make_controller(arms, law) for law in (Law.MIC, Law.OIC)}
+    reference = make_controller(arms, Law.MIC, compiled=False)
     floor = make_floor(arms)
 
     def compute_both(inp: ControllerInput) -> None:
@@ -229,6 +238,7 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
         "floor": floor,
         "mic": controllers[Law.MIC].step,
         "oic": controllers[Law.OIC].step,
+        "reference": reference.step,
         "compute": compute_both,
     }
     durations: dict[str, list[int]] = {name: [] for name in measured}
@@ -255,6 +265,10 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
     return [
         Row(Timing.from_ns("MIC step() (2 arms)", durations["mic"]), floor_timing, TARGET_RATIO),
         Row(Timing.from_ns("OIC step() (2 arms)", durations["oic"]), floor_timing, TARGET_RATIO),
+        Row(
+            Timing.from_ns("MIC step(), numpy reference (compiled=False)", durations["reference"]),
+            floor_timing,
+        ),
         Row(Timing.from_ns("ArmModel.compute x 2 arms", durations["compute"]), floor_timing),
         Row(
             Timing.from_ns("MIC step(), after 1 ms asleep", asleep["mic"]),

@@ -116,14 +116,20 @@ def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
 ) -> None:
     """The paper (Sec. IV): for an object with light damping OIC can become unstable while MIC
     stays stable. dual_arm_box's grasps are 5 kN/m springs with 10 N s/m of damping: OIC, with
-    no end-effector feedback, shakes the box off its steady contact; MIC holds it."""
+    no end-effector feedback, shakes the box off its steady contact; MIC holds it.
+
+    OIC's loop is unstable and saturating, so its figures at one instant (the final error,
+    say) move with any change of rounding; what it does over the whole run does not."""
     mic, oic = dual_runs["mic"], dual_runs["oic"]
     assert mic["contact"]["fc_pp_n"] < 1.0
     assert oic["contact"]["fc_pp_n"] > 100.0
     assert (
-        oic["tracking"]["object_position_error_final_m"]
-        > 2 * mic["tracking"]["object_position_error_final_m"]
+        oic["tracking"]["object_position_error_rms_m"]
+        > 2 * mic["tracking"]["object_position_error_rms_m"]
     )
+    assert oic["tracking"]["object_orientation_error_rms_rad"] > 0.1  # the box tumbles
+    assert mic["tracking"]["object_orientation_error_rms_rad"] < 0.01
+    assert oic["saturation"]["fraction"] > 0.3
 
 
 def test_mic_run_stops_everything_on_sigint_and_keeps_the_recording(

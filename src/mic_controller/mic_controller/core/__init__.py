@@ -15,6 +15,8 @@ One concept per module, after Sec. III of Moosavian & Papadopoulos (IROS 1998):
 - :mod:`.saturation`        -- effort limits
 - :mod:`.laws`              -- the MIC law (Eq. 10-15), the OIC law and a per-arm impedance
                                baseline, behind one interface
+- :mod:`.tick_kernel`       -- the same tick compiled (numba), one call a tick; the laws fall
+                               back to their numpy reference wherever it cannot decide
 
 Conventions: every vector is expressed in the world frame unless its name says otherwise;
 twists are (linear [m/s], angular [rad/s]) with world-frame angular velocity (no Euler

@@ -296,26 +296,11 @@ class ArmModel:
         else:
             q_cmd = as_finite_array("q", q, self._shape)
             v_cmd = as_finite_array("qdot", qdot, self._shape)
-        model, data, fid = self.model, self.data, self._frame_id
-        if self._identity_order:
-            qp, vp = q_cmd, v_cmd
-        else:
-            qp = self._to_pinocchio(q_cmd, self._q)
-            vp = self._to_pinocchio(v_cmd, self._v)
-
-        # One pass: kinematics with q' (and zero joint acceleration, so data.a is the bias
-        # acceleration), joint Jacobians, H (crba, full symmetric) and h = C q' + g.
-        pin.computeAllTerms(model, data, qp, vp)
-        pose = pin.updateFramePlacement(model, data, fid).homogeneous  # a fresh 4x4 array
-        # J' q': classical acceleration of the frame at zero joint acceleration.
-        jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _WORLD).vector
-        J = pin.getFrameJacobian(model, data, fid, _WORLD)
-        if J.ndim == 1:  # (6,) if nv = 1
-            J = J.reshape(6, 1)
-        H_inv = pin.computeMinverse(model, data, qp)
+        data = self.data
+        pose, jdot_qdot, J, H_inv, nle = self.pinocchio_terms(q_cmd, v_cmd)
         if self._identity_order:
             H = data.M.copy()  # data.M and data.nle are views into data: copy
-            h = data.nle.copy()
+            h = nle.copy()
         else:
             J = J[:, self._index]
             H = data.M[self._index_2d]
@@ -347,6 +332,43 @@ class ArmModel:
             damping,
             JH_inv,
         )
+
+    def pinocchio_terms(
+        self, q_cmd: FloatArray, v_cmd: FloatArray
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The Pinocchio calls behind :meth:`compute`, at float64 joint positions and
+        velocities of the arm's length in command order (not checked: :meth:`compute` checks
+        them): the end-effector pose (4 x 4, world from end-effector, a fresh array), J' q' (6),
+        J (6 x nv) and H^-1 (nv x nv) and h (nv), the last three in Pinocchio's joint order
+        (``joint_index`` gives each command-order joint's column); H^-1 and h are views into
+        ``data``, valid until the next call."""
+        model, data, fid = self.model, self.data, self._frame_id
+        if self._identity_order:
+            qp, vp = q_cmd, v_cmd
+        else:
+            qp = self._to_pinocchio(q_cmd, self._q)
+            vp = self._to_pinocchio(v_cmd, self._v)
+        # One pass: kinematics with q' (and zero joint acceleration, so data.a is the bias
+        # acceleration), joint Jacobians, H (crba, full symmetric) and h = C q' + g.
+        pin.computeAllTerms(model, data, qp, vp)
+        pose = pin.updateFramePlacement(model, data, fid).homogeneous  # a fresh 4x4 array
+        # J' q': classical acceleration of the frame at zero joint acceleration.
+        jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _WORLD).vector
+        J = pin.getFrameJacobian(model, data, fid, _WORLD)
+        if J.ndim == 1:  # (6,) if nv = 1
+            J = J.reshape(6, 1)
+        H_inv = pin.computeMinverse(model, data, qp)
+        return pose, jdot_qdot, J, H_inv, data.nle
+
+    @property
+    def joint_index(self) -> IntArray:
+        """Pinocchio's q/v index of each joint, in command order."""
+        return self._index
+
+    @property
+    def block_mean(self) -> FloatArray:
+        """damped_inverse's block-mean operator P for the task axes (m x m)."""
+        return self._block_mean
 
     def joint_efforts(self, terms: ArmTerms, task_wrench_world: FloatArray) -> FloatArray:
         """tau = J^T Q~ [N m] (Eq. 2) plus, for a redundant arm, a posture torque in the

@@ -23,8 +23,8 @@ estimate.
 from __future__ import annotations
 
 from collections import deque
-from dataclasses import dataclass
 from enum import StrEnum
+from typing import NamedTuple
 
 import numpy as np
 from scipy import signal
@@ -47,9 +47,10 @@ class EstimatorMode(StrEnum):
         return parse_choice(cls, "estimator mode", name)
 
 
-@dataclass(frozen=True)
-class ObjectSample:
-    """One measurement of the object: time [s], position [m], rotation, twist (6, world)."""
+class ObjectSample(NamedTuple):
+    """One measurement of the object: time [s], position [m], rotation, twist (6, world).
+
+    A named tuple: built every control tick, and a frozen dataclass costs a microsecond more."""
 
     t: float
     position: FloatArray
@@ -145,6 +146,38 @@ class ContactEstimator:
             accel[3:] = (w_b - w_a) / (0.5 * (dt_a + dt_b))
             return accel
         return np.zeros(6)
+
+    @property
+    def filtered(self) -> bool:
+        """A low-pass filter follows the estimate."""
+        return self._filter is not None
+
+    def begin(
+        self,
+        sample: ObjectSample,
+        accel_desired: FloatArray,
+        accel_commanded_last: FloatArray,
+    ) -> FloatArray | None:
+        """The part of :meth:`estimate` before Eq. 21, for a caller that evaluates Eq. 21
+        itself (the compiled tick, which needs an estimator without a filter): the history
+        updated with ``sample``, and x_hat'' (None in mode ``exact``: the caller uses the
+        exact contact wrench)."""
+        if self.mode is EstimatorMode.EXACT:
+            self._history.append(sample)
+            return None
+        accel = self.acceleration_estimate(sample, accel_desired, accel_commanded_last)
+        self.last_acceleration = accel
+        return accel
+
+    def state(self) -> tuple[tuple[ObjectSample, ...], FloatArray]:
+        """What :meth:`estimate` changes (the history, the last acceleration), for :meth:`restore`."""
+        return tuple(self._history), self.last_acceleration
+
+    def restore(self, state: tuple[tuple[ObjectSample, ...], FloatArray]) -> None:
+        """Back to a :meth:`state` (a tick that was computed again another way)."""
+        history, self.last_acceleration = state
+        self._history.clear()
+        self._history.extend(history)
 
     def estimate(
         self,

@@ -36,7 +36,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from mic_controller.core.arm_model import ArmModel, ArmTerms
-from mic_controller.core.estimator import ContactEstimator, ObjectSample
+from mic_controller.core.estimator import ContactEstimator, EstimatorMode, ObjectSample
 from mic_controller.core.grasp import (
     ORTHONORMAL_TOLERANCE,
     BodyFrameDistribution,
@@ -63,8 +63,15 @@ from mic_controller.core.validation import (
     parse_choice,
 )
 
+try:  # the compiled tick (numba); without it every tick takes the numpy code below
+    from mic_controller.core import tick_kernel
+except ImportError:  # pragma: no cover - numba is in requirements.lock
+    tick_kernel = None  # type: ignore[assignment]
+
 _FLOAT64 = np.dtype(np.float64)
 _EYE3 = np.eye(3)
+_EMPTY = np.zeros(0)
+_ZEROS6 = np.zeros(6)
 
 
 class Law(StrEnum):
@@ -199,6 +206,9 @@ class CooperativeController:
     law: Law = Law.MIC
     weight: FloatArray | None = None
     squeeze: SqueezeSetpoint = field(default_factory=SqueezeSetpoint)
+    # Compute the ticks it covers with the compiled kernel (core.tick_kernel); False: every
+    # tick through the numpy code of step() (the reference the kernel is tested against).
+    compiled: bool = True
     _accel_commanded_last: FloatArray = field(default_factory=lambda: np.zeros(6), repr=False)
     # Eq. 9 in the body frame, for the grasps and weight it was built for (see _body_frame),
     # and each arm's effort clip bounds: kept between ticks.
@@ -213,6 +223,7 @@ class CooperativeController:
     _saturation: list[Saturation] = field(
         default_factory=list, init=False, repr=False, compare=False
     )
+    _layout: tick_kernel.Layout | None = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if len(self.arms) != len(self.grasps) or not self.arms:
@@ -222,6 +233,8 @@ class CooperativeController:
         if len(self.squeeze.pairs) != len(self.squeeze.forces):
             raise ValueError("squeeze: one force per pair")
         self.law = Law.parse(self.law.value if isinstance(self.law, Law) else self.law)
+        if self.compiled and tick_kernel is not None:
+            tick_kernel.compile_for(len(self.arms))  # now, not at the first tick
 
     def reset(self) -> None:
         self.estimator.reset()
@@ -279,6 +292,14 @@ class CooperativeController:
         """
         if len(inp.arms) != len(self.arms):
             raise ValueError(f"arms: expected {len(self.arms)} arm states, got {len(inp.arms)}")
+        if self.compiled and tick_kernel is not None:
+            output = self._compiled_step(inp)
+            if output is not None:
+                return output
+        return self._reference_step(inp)
+
+    def _reference_step(self, inp: ControllerInput) -> ControlOutput:
+        """step() in numpy: every case, every check (the equations as the paper writes them)."""
         n = len(self.arms)
         position, rotation, twist, proper = _checked_object(inp.object)
         des, gains, law = inp.desired, self.object_gains, self.law
@@ -401,6 +422,159 @@ class CooperativeController:
         )
         return ControlOutput(efforts, raw, clipped, diagnostics)
 
+    def _compiled_step(self, inp: ControllerInput) -> ControlOutput | None:  # noqa: PLR0911
+        """step() through core.tick_kernel, or None where the kernel does not apply or cannot
+        decide (see its module docstring): then nothing has changed and the reference runs.
+
+        The kernel checks every shape and value it takes; what is checked here is what the
+        estimator reads before the kernel runs, and what the kernel does not cover."""
+        assert tick_kernel is not None
+        estimator, obj = self.estimator, self.obj
+        exact = inp.contact_wrench_exact
+        o, des, t = inp.object, inp.desired, inp.t
+        if estimator.mode is EstimatorMode.EXACT:
+            if exact is None:
+                return None  # the reference names the missing exact contact wrench
+        elif estimator.filtered or estimator.object is not obj or not _sample_arrays(o, des):
+            return None
+        if not ((type(t) is float or type(t) is np.float64) and math.isfinite(t)):
+            return None
+        body = self._body_frame()
+        if body is None:
+            return None
+        arms, states, grasps = self.arms, inp.arms, self.grasps
+        n = len(arms)
+        layout = self._layout
+        if layout is None or layout.n != n:
+            tick_kernel.compile_for(n)  # done at construction, unless the arms were replaced
+            layout = self._layout = tick_kernel.Layout([a.nv for a in arms])
+        saturation = self._saturation
+        while len(saturation) < n:
+            saturation.append(Saturation())
+
+        # The kernel's per-arm arguments; the live attributes, every tick (they may be
+        # replaced or edited at any time, as for the reference).
+        r_body: list[FloatArray] = []
+        rotation_og: list[FloatArray] = []
+        wrenches, qs, qdots, poses, jdots, jacobians, h_invs, biases = (
+            [],
+            [],
+            [],
+            [],
+            [],
+            [],
+            [],
+            [],
+        )
+        index, axes, block_means, stiffness, damping, rest, bounds = [], [], [], [], [], [], []
+        for arm, state, grasp, sat in zip(arms, states, grasps, saturation[:n], strict=True):
+            q, qdot = state.q, state.qdot
+            if not (type(q) is np.ndarray and type(qdot) is np.ndarray):
+                return None
+            if q.shape != arm._shape or qdot.shape != arm._shape:
+                return None  # Pinocchio would refuse them: the reference names the arm
+            pose, jdot, J, H_inv, h = arm.pinocchio_terms(q, qdot)
+            wrenches.append(state.wrench_on_object)
+            r_body.append(grasp.r_com_to_grasp_body)
+            rotation_og.append(grasp.rotation_object_to_grasp)
+            qs.append(q)
+            qdots.append(qdot)
+            poses.append(pose)
+            jdots.append(jdot)
+            jacobians.append(J)
+            h_invs.append(H_inv)
+            biases.append(h)
+            index.append(arm.joint_index)
+            axes.append(arm.task_axes)
+            block_means.append(arm.block_mean)
+            stiffness.append(float(arm.posture_stiffness))
+            damping.append(float(arm.posture_damping))
+            rest.append(arm.rest_q)
+            bounds.append(sat.upper(arm.effort_limits))
+        out = np.empty(layout.size)
+        clipped = np.empty(layout.nv_total, dtype=bool)
+        squeeze_body = self._squeeze_body(body) if self.squeeze.pairs else _EMPTY
+
+        snapshot = estimator.state()
+        accel = estimator.begin(
+            ObjectSample(t, o.position, o.rotation, o.twist), des.accel, self._accel_commanded_last
+        )
+        og, eg, distribution = self.object_gains, self.ee_gains, body.body
+        try:
+            status = tick_kernel.tick(
+                out,
+                clipped,
+                _LAW_CODES[self.law],
+                tick_kernel.CONTACT_GIVEN if accel is None else tick_kernel.CONTACT_EQ21,
+                o.position,
+                o.rotation,
+                o.twist,
+                des.position,
+                des.rotation,
+                des.twist,
+                des.accel,
+                tuple(wrenches),
+                _ZEROS6 if exact is None else exact,
+                _ZEROS6 if accel is None else accel,
+                float(obj.mass),
+                obj.gravity_world,
+                obj.inertia_body,
+                tuple(r_body),
+                distribution.G,
+                distribution.G_pinv,
+                distribution.null_projector,
+                squeeze_body,
+                og.m_des_inv,
+                og.k_d,
+                og.k_p,
+                eg.m_des_inv,
+                eg.k_d,
+                eg.k_p,
+                tuple(rotation_og),
+                tuple(qs),
+                tuple(qdots),
+                tuple(poses),
+                tuple(jdots),
+                tuple(jacobians),
+                tuple(h_invs),
+                tuple(biases),
+                tuple(index),
+                tuple(axes),
+                tuple(block_means),
+                tuple(stiffness),
+                tuple(damping),
+                tuple(rest),
+                tuple(bounds),
+            )
+        except TypeError:  # an argument of a type the kernel does not take (a list, float32)
+            status = tick_kernel.NOT_TYPED
+        if status != tick_kernel.OK:
+            estimator.restore(snapshot)
+            return None
+        a_obj = out[12:18]
+        self._accel_commanded_last = a_obj
+        arm_rows = out[tick_kernel.Layout.OBJECT : layout.efforts_at].reshape(4, n, 6)
+        diagnostics = Diagnostics(
+            out[0:6],
+            out[6:12],
+            a_obj,
+            out[18:24],
+            out[24:30],
+            arm_rows[0],
+            arm_rows[1],
+            arm_rows[2],
+            arm_rows[3],
+            np.zeros(n),
+            distribution.condition_number,
+            distribution.regularization,
+        )
+        return ControlOutput(
+            [out[s] for s in layout.efforts],
+            [out[s] for s in layout.raw],
+            [clipped[s] for s in layout.joints],
+            diagnostics,
+        )
+
     @staticmethod
     def _task_wrench(arm: ArmModel, terms: ArmTerms, accel_world: FloatArray) -> FloatArray:
         """Q_m = H~ x~_cmd'' + C~ in the arm's task axes, as a full 6-vector (zeros elsewhere)."""
@@ -410,6 +584,37 @@ class CooperativeController:
         Q = np.zeros(6)
         Q[arm.task_axes] = terms.task_inertia @ accel_world[arm.task_axes] + terms.task_bias
         return Q
+
+
+_LAW_CODES = (
+    {}
+    if tick_kernel is None
+    else {
+        Law.MIC: tick_kernel.LAW_MIC,
+        Law.OIC: tick_kernel.LAW_OIC,
+        Law.IMPEDANCE: tick_kernel.LAW_IMPEDANCE,
+    }
+)
+
+
+def _sample_arrays(o: ObjectState, des: RigidMotion) -> bool:
+    """The arrays the contact estimator reads before the compiled tick are float64 numpy
+    arrays of the right shapes (their values the kernel checks)."""
+    p, R, v, a = o.position, o.rotation, o.twist, des.accel
+    return (
+        type(p) is np.ndarray
+        and type(R) is np.ndarray
+        and type(v) is np.ndarray
+        and type(a) is np.ndarray
+        and p.dtype is _FLOAT64
+        and R.dtype is _FLOAT64
+        and v.dtype is _FLOAT64
+        and a.dtype is _FLOAT64
+        and p.shape == (3,)
+        and R.shape == (3, 3)
+        and v.shape == (6,)
+        and a.shape == (6,)
+    )
 
 
 def _checked_object(state: ObjectState) -> tuple[FloatArray, FloatArray, FloatArray, bool]:

@@ -37,9 +37,15 @@ class Saturation:
     def __call__(self, effort: FloatArray, limit: FloatArray) -> tuple[FloatArray, BoolArray]:
         if type(limit) is not np.ndarray:
             return saturate(effort, limit)
+        self.upper(limit)
+        return _clip(effort, self._lower, self._upper)
+
+    def upper(self, limit: FloatArray) -> FloatArray:
+        """The upper clip bounds of the float array ``limit`` (see :func:`clip_bounds`), kept
+        while ``limit`` keeps its values."""
         key = (limit.dtype, limit.shape, limit.tobytes())
         if key != self._key:
             self._upper = clip_bounds(limit)
             self._lower = -self._upper
             self._key = key
-        return _clip(effort, self._lower, self._upper)
+        return self._upper

@@ -1,0 +1,608 @@
+"""The control tick of :class:`~mic_controller.core.laws.CooperativeController`, compiled.
+
+``laws.py`` is the reference: it states the equations (Eq. 9-21) in numpy, handles every
+case and names every error. At 2 x 7 DOF it makes about 240 numpy and Python calls a tick,
+and at half a microsecond each those calls, not the arithmetic, are the tick. This module
+is the same arithmetic, in the same order, as one function compiled by numba
+(:func:`tick`): the controller calls it once a tick, after the Pinocchio calls of each arm
+(:meth:`ArmModel.pinocchio_terms`), and falls back to the reference for the tick when the
+kernel says it cannot decide (its status):
+
+- ``BAD_SHAPE``: an array of the wrong shape (the reference names it);
+- ``NONFINITE_INPUT``: a measurement or reference is not finite (the reference names it);
+- ``DAMPING``: an arm's J H^-1 J^T needs the damped inverse (near a singularity), or is not
+  positive definite -- the reference's eigen-decomposition path;
+- ``HALF_TURN``: an orientation error within 0.02 rad of a half turn, where SO(3)'s log
+  needs Pinocchio's special branch;
+- ``IMPROPER_ROTATION``: the measured object rotation is not orthonormal to within
+  ``ORTHONORMAL_TOLERANCE`` with determinant +1 (the body-frame distribution needs it; the
+  reference solves Eq. 9 at the measured rotation, or names a matrix that is no rotation);
+- ``NONFINITE_EFFORT``: the law produced a non-finite effort (the reference raises
+  NonFiniteEffortError naming the arm).
+
+What the kernel covers, the controller checks before calling it (see
+``CooperativeController._compiled_step``): the grasp distribution solved once in the body
+frame, an estimator without a low-pass filter that models the controller's own object (or
+``exact``), float64 arrays of the right shapes. tests/core/test_tick_kernel.py holds the
+kernel to the reference on every law, estimator mode, squeeze, task-axis subset, tool
+offset and joint order.
+
+Frames and units as in laws.py: world frame, twists (linear [m/s], angular [rad/s]),
+wrenches (force [N], moment [N m]), errors desired minus measured.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+
+import numpy as np
+from numba import njit, types
+from numba.core.typing import Signature
+
+OK = 0
+NONFINITE_INPUT = 1
+DAMPING = 2
+HALF_TURN = 3
+NONFINITE_EFFORT = 4
+IMPROPER_ROTATION = 5
+BAD_SHAPE = 6
+NOT_TYPED = 7  # set by the caller: arguments of types the kernel does not take
+
+LAW_MIC = 0
+LAW_OIC = 1
+LAW_IMPEDANCE = 2
+
+# Contact wrench F_c_hat: given (estimator mode exact) or Eq. 21 from the acceleration estimate.
+CONTACT_GIVEN = 0
+CONTACT_EQ21 = 1
+
+# damped_inverse's threshold (arm_model.SINGULAR_RATIO): below it the reference damps.
+SINGULAR_RATIO = 1e-3
+# grasp.ORTHONORMAL_TOLERANCE: max |R R^T - 1| of a rotation the body-frame distribution takes.
+ORTHONORMAL_TOLERANCE = 1e-12
+# SO(3) log: beyond this angle [rad] the reference (pin.log3) decides.
+HALF_TURN_MARGIN = 0.02
+
+
+class Layout:
+    """Where each output lies in the kernel's float buffer, for arms with ``nvs`` joints.
+
+    Object level, 6 entries each: e, e', a_obj, F_c_hat, w_req; then 6n each: F_e_req,
+    F_e_int, the end-effector errors and their rates; then the efforts (sum of nv) saturated,
+    then unsaturated. ``efforts``, ``raw`` and ``joints`` are each arm's slices of the
+    saturated and unsaturated efforts in the float buffer and of the clipped-joint mask.
+    """
+
+    __slots__ = ("efforts", "efforts_at", "joints", "n", "nv_total", "nvs", "raw", "size")
+
+    OBJECT = 30
+
+    def __init__(self, nvs: list[int]) -> None:
+        self.n = len(nvs)
+        self.nvs = list(nvs)
+        self.nv_total = sum(nvs)
+        ends = np.cumsum([0, *nvs]).tolist()
+        self.joints = [slice(a, b) for a, b in itertools.pairwise(ends)]
+        at = self.efforts_at = Layout.OBJECT + 24 * self.n
+        self.efforts = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
+        at += self.nv_total
+        self.raw = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
+        self.size = at + self.nv_total
+
+
+@njit(cache=True)
+def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A x, in loops: for these sizes cheaper than a BLAS call."""
+    y = np.zeros(A.shape[0])
+    for i in range(A.shape[0]):
+        acc = 0.0
+        for j in range(A.shape[1]):
+            acc += A[i, j] * x[j]
+        y[i] = acc
+    return y
+
+
+@njit(cache=True)
+def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
+    """A^T x."""
+    y = np.zeros(A.shape[1])
+    for i in range(A.shape[0]):
+        xi = x[i]
+        for j in range(A.shape[1]):
+            y[j] += A[i, j] * xi
+    return y
+
+
+@njit(cache=True)
+def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B."""
+    C = np.zeros((A.shape[0], B.shape[1]))
+    for i in range(A.shape[0]):
+        for k in range(A.shape[1]):
+            a = A[i, k]
+            for j in range(B.shape[1]):
+                C[i, j] += a * B[k, j]
+    return C
+
+
+@njit(cache=True)
+def _mmt(A: np.ndarray, B: np.ndarray) -> np.ndarray:
+    """A B^T."""
+    C = np.empty((A.shape[0], B.shape[0]))
+    for i in range(A.shape[0]):
+        for j in range(B.shape[0]):
+            acc = 0.0
+            for k in range(A.shape[1]):
+                acc += A[i, k] * B[j, k]
+            C[i, j] = acc
+    return C
+
+
+@njit(cache=True)
+def _finite(x: np.ndarray) -> bool:
+    for v in x.flat:  # noqa: SIM110 - a loop compiles to less than all() of a generator
+        if not math.isfinite(v):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _shapes_fit(  # type: ignore[no-untyped-def]
+    position,
+    rotation,
+    twist,
+    des_position,
+    des_rotation,
+    des_twist,
+    des_accel,
+    wrenches,
+    contact_given,
+    accel_estimate,
+    r_body,
+    rotation_object_to_grasp,
+    qs,
+    qdots,
+    joint_index,
+    rest_qs,
+    effort_bounds,
+):
+    """Every measurement, reference and per-arm setting has the shape the kernel indexes
+    (numba does not check bounds)."""
+    if not (
+        position.shape[0] == 3
+        and des_position.shape[0] == 3
+        and rotation.shape[0] == 3
+        and rotation.shape[1] == 3
+        and des_rotation.shape[0] == 3
+        and des_rotation.shape[1] == 3
+        and twist.shape[0] == 6
+        and des_twist.shape[0] == 6
+        and des_accel.shape[0] == 6
+        and contact_given.shape[0] == 6
+        and accel_estimate.shape[0] == 6
+    ):
+        return False
+    for i in range(len(qs)):
+        nv = joint_index[i].shape[0]
+        R_og = rotation_object_to_grasp[i]
+        if not (
+            wrenches[i].shape[0] == 6
+            and r_body[i].shape[0] == 3
+            and R_og.shape[0] == 3
+            and R_og.shape[1] == 3
+            and qs[i].shape[0] == nv
+            and qdots[i].shape[0] == nv
+            and rest_qs[i].shape[0] == nv
+            and effort_bounds[i].shape[0] == nv
+        ):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _proper(R: np.ndarray) -> bool:
+    """R R^T = 1 to within ORTHONORMAL_TOLERANCE, and det R > 0 (laws._checked_object)."""
+    for i in range(3):
+        for j in range(3):
+            g = R[i, 0] * R[j, 0] + R[i, 1] * R[j, 1] + R[i, 2] * R[j, 2]
+            if not abs(g - (1.0 if i == j else 0.0)) <= ORTHONORMAL_TOLERANCE:
+                return False
+    det = (
+        R[0, 0] * (R[1, 1] * R[2, 2] - R[1, 2] * R[2, 1])
+        - R[0, 1] * (R[1, 0] * R[2, 2] - R[1, 2] * R[2, 0])
+        + R[0, 2] * (R[1, 0] * R[2, 1] - R[1, 1] * R[2, 0])
+    )
+    return bool(det > 0.0)
+
+
+@njit(cache=True)
+def _log3_of_product(Ra: np.ndarray, Rb: np.ndarray, out: np.ndarray, at: int) -> bool:
+    """out[at:at+3] = log3(Ra Rb^T), the rotation vector [rad]; False near a half turn."""
+    d = np.empty((3, 3))
+    for i in range(3):
+        for j in range(3):
+            d[i, j] = Ra[i, 0] * Rb[j, 0] + Ra[i, 1] * Rb[j, 1] + Ra[i, 2] * Rb[j, 2]
+    c = 0.5 * (d[0, 0] + d[1, 1] + d[2, 2] - 1.0)
+    c = min(1.0, max(-1.0, c))
+    theta = math.acos(c)
+    if theta > math.pi - HALF_TURN_MARGIN:
+        return False
+    # theta / sin(theta), by its series where the quotient loses digits
+    t = 1.0 + theta * theta / 6.0 if theta < 1e-4 else theta / math.sin(theta)
+    out[at] = 0.5 * t * (d[2, 1] - d[1, 2])
+    out[at + 1] = 0.5 * t * (d[0, 2] - d[2, 0])
+    out[at + 2] = 0.5 * t * (d[1, 0] - d[0, 1])
+    return True
+
+
+@njit(cache=True)
+def _rotate_triples(x: np.ndarray, R: np.ndarray, transpose: bool) -> np.ndarray:
+    """Every 3-vector of x turned by R (to the world: D x) or by R^T (to the body: D^T x)."""
+    y = np.empty_like(x)
+    for k in range(x.shape[0] // 3):
+        a, b, c = x[3 * k], x[3 * k + 1], x[3 * k + 2]
+        for i in range(3):
+            if transpose:
+                y[3 * k + i] = R[0, i] * a + R[1, i] * b + R[2, i] * c
+            else:
+                y[3 * k + i] = R[i, 0] * a + R[i, 1] * b + R[i, 2] * c
+    return y
+
+
+@njit(cache=True)
+def _cholesky_inverse(A: np.ndarray) -> tuple[np.ndarray, bool]:
+    """A^-1 of a symmetric positive-definite A through A = L L^T; False if A is not."""
+    m = A.shape[0]
+    L = np.zeros((m, m))
+    for j in range(m):
+        s = A[j, j]
+        for k in range(j):
+            s -= L[j, k] * L[j, k]
+        if not s > 0.0:
+            return L, False
+        L[j, j] = math.sqrt(s)
+        for i in range(j + 1, m):
+            s = A[i, j]
+            for k in range(j):
+                s -= L[i, k] * L[j, k]
+            L[i, j] = s / L[j, j]
+    Li = np.zeros((m, m))  # L^-1, lower triangular
+    for j in range(m):
+        Li[j, j] = 1.0 / L[j, j]
+        for i in range(j + 1, m):
+            s = 0.0
+            for k in range(j, i):
+                s -= L[i, k] * Li[k, j]
+            Li[i, j] = s / L[i, i]
+    inverse = np.empty((m, m))  # A^-1 = L^-T L^-1, exactly symmetric
+    for i in range(m):
+        for j in range(i, m):
+            s = 0.0
+            for k in range(j, m):
+                s += Li[k, i] * Li[k, j]
+            inverse[i, j] = s
+            inverse[j, i] = s
+    return inverse, True
+
+
+@njit(cache=True)
+def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason to fall back
+    out,
+    mask_out,
+    law,
+    contact_mode,
+    position,
+    rotation,
+    twist,
+    des_position,
+    des_rotation,
+    des_twist,
+    des_accel,
+    wrenches,
+    contact_given,
+    accel_estimate,
+    mass,
+    gravity,
+    inertia_body,
+    r_body,
+    G_b,
+    G_pinv_b,
+    null_b,
+    squeeze_body,
+    object_m_des_inv,
+    object_k_d,
+    object_k_p,
+    ee_m_des_inv,
+    ee_k_d,
+    ee_k_p,
+    rotation_object_to_grasp,
+    qs,
+    qdots,
+    poses,
+    jdot_qdots,
+    jacobians,
+    mass_matrix_invs,
+    biases,
+    joint_index,
+    task_axes,
+    block_means,
+    posture_stiffness,
+    posture_damping,
+    rest_qs,
+    effort_bounds,
+):
+    """One control tick into ``out`` (see :class:`Layout`) and ``mask_out`` (which joints
+    clipped); returns a status (OK or why the reference must decide).
+
+    The object: mass [kg], gravity [m/s^2], body-frame inertia [kg m^2]; per grasp (tuples)
+    r_com_to_grasp_body [m] and rotation_object_to_grasp; G_b, G#_b and (1 - G#_b G_b) of the
+    body-frame distribution; ``squeeze_body`` (6n): F_int in the body frame, empty for none;
+    the object's and the end-effectors' impedance (M_des^-1, k_d, k_p). Per arm (tuples):
+    q, q' (command order), the end-effector pose (4 x 4), J' q' (6), J (6 x nv), H^-1 and h
+    as Pinocchio gives them (its joint order), the Pinocchio index of each command-order
+    joint, the task axes, the block-mean operator of damped_inverse, posture stiffness and
+    damping, rest posture and the effort clip bounds.
+    """
+    n = len(qs)
+    if not _shapes_fit(
+        position,
+        rotation,
+        twist,
+        des_position,
+        des_rotation,
+        des_twist,
+        des_accel,
+        wrenches,
+        contact_given,
+        accel_estimate,
+        r_body,
+        rotation_object_to_grasp,
+        qs,
+        qdots,
+        joint_index,
+        rest_qs,
+        effort_bounds,
+    ):
+        return BAD_SHAPE
+    if not (
+        _finite(position)
+        and _finite(rotation)
+        and _finite(twist)
+        and _finite(des_position)
+        and _finite(des_rotation)
+        and _finite(des_twist)
+        and _finite(des_accel)
+        and _finite(contact_given)
+        and _finite(accel_estimate)
+    ):
+        return NONFINITE_INPUT
+    if not _proper(rotation):
+        return IMPROPER_ROTATION
+    F_e_meas = np.empty(6 * n)
+    for i in range(n):
+        if not (_finite(wrenches[i]) and _finite(qs[i]) and _finite(qdots[i])):
+            return NONFINITE_INPUT
+        F_e_meas[6 * i : 6 * i + 6] = wrenches[i]
+    R = rotation
+    w0, w1, w2 = twist[3], twist[4], twist[5]
+
+    # M, F_w, F_o (Eq. 4a): I_world = R I_body R^T.
+    I_w = _mmt(_mm(R, inertia_body), R)
+    M = np.zeros((6, 6))
+    for i in range(3):
+        M[i, i] = mass
+        for j in range(3):
+            M[3 + i, 3 + j] = I_w[i, j]
+    Iw0 = I_w[0, 0] * w0 + I_w[0, 1] * w1 + I_w[0, 2] * w2
+    Iw1 = I_w[1, 0] * w0 + I_w[1, 1] * w1 + I_w[1, 2] * w2
+    Iw2 = I_w[2, 0] * w0 + I_w[2, 1] * w1 + I_w[2, 2] * w2
+    F_w = np.zeros(6)
+    F_w[3] = w1 * Iw2 - w2 * Iw1
+    F_w[4] = w2 * Iw0 - w0 * Iw2
+    F_w[5] = w0 * Iw1 - w1 * Iw0
+    F_o = np.zeros(6)
+    for i in range(3):
+        F_o[i] = mass * gravity[i]
+
+    # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b).
+    if contact_mode == CONTACT_GIVEN:
+        F_c = contact_given.copy()
+    else:
+        net = _rotate_triples(_mv(G_b, _rotate_triples(F_e_meas, R, True)), R, False)
+        F_c = _mv(M, accel_estimate) + F_w - F_o - net
+
+    # Object level (Eq. 5, 10-12).
+    e = out[0:6]
+    e_rate = out[6:12]
+    for i in range(3):
+        e[i] = des_position[i] - position[i]
+    if not _log3_of_product(des_rotation, R, e, 3):
+        return HALF_TURN
+    for i in range(6):
+        e_rate[i] = des_twist[i] - twist[i]
+    a_obj = des_accel + _mv(
+        object_m_des_inv, _mv(object_k_d, e_rate) + _mv(object_k_p, e) + F_c
+    )  # Eq. 19
+    # The braces of Eq. 10 (the impedance baseline shares only the weight).
+    w_req = -F_o if law == LAW_IMPEDANCE else _mv(M, a_obj) + F_w - F_c - F_o
+    F_e_req = _rotate_triples(_mv(G_pinv_b, _rotate_triples(w_req, R, True)), R, False)  # Eq. 11
+    F_e_int = np.zeros(6 * n)
+    if squeeze_body.shape[0] > 0:
+        F_int = _rotate_triples(squeeze_body, R, False)
+        F_e_int = _rotate_triples(_mv(null_b, _rotate_triples(F_int, R, True)), R, False)
+        F_e_req = F_e_req + F_e_int
+    out[12:18] = a_obj
+    out[18:24] = F_c
+    out[24:30] = w_req
+    base = 30
+    out[base : base + 6 * n] = F_e_req
+    out[base + 6 * n : base + 12 * n] = F_e_int
+    ee_error = out[base + 12 * n : base + 18 * n]
+    ee_error_rate = out[base + 18 * n : base + 24 * n]
+    efforts_at = base + 24 * n
+    nv_total = 0
+    for i in range(n):
+        nv_total += qs[i].shape[0]
+    raw_at = efforts_at + nv_total
+
+    compliance = _mv(ee_m_des_inv, F_c)  # Eq. 15b: the end-effector impedance's M_des^-1 F_c_hat
+    Rd = des_rotation
+    dv0, dv1, dv2 = des_twist[0], des_twist[1], des_twist[2]
+    dw0, dw1, dw2 = des_twist[3], des_twist[4], des_twist[5]
+    joint_at = 0
+    for i in range(n):
+        q, qdot, pose = qs[i], qdots[i], poses[i]
+        index, axes = joint_index[i], task_axes[i]
+        nv, m = q.shape[0], axes.shape[0]
+        # Command order and task rows (ArmModel.compute).
+        J = np.empty((6, nv))
+        H_inv = np.empty((nv, nv))
+        h = np.empty(nv)
+        for a in range(nv):
+            h[a] = biases[i][index[a]]
+            for row in range(6):
+                J[row, a] = jacobians[i][row, index[a]]
+            for b in range(nv):
+                H_inv[a, b] = mass_matrix_invs[i][index[a], index[b]]
+        J_t = np.empty((m, nv))
+        jdot_t = np.empty(m)
+        for k in range(m):
+            J_t[k] = J[axes[k]]
+            jdot_t[k] = jdot_qdots[i][axes[k]]
+        JH_inv = _mm(J_t, H_inv)  # J H^-1
+        A = _mmt(JH_inv, J_t)  # J H^-1 J^T
+        task_inertia, positive = _cholesky_inverse(A)  # H~ (Eq. 2), undamped
+        if not positive:
+            return DAMPING
+        diag_A = np.empty(m)
+        for k in range(m):
+            diag_A[k] = A[k, k]
+        bound = 0.0  # trace(D A^-1) >= 1 / s_min (arm_model._damped_inverse)
+        scaled = _mv(block_means[i], diag_A)
+        for k in range(m):
+            bound += scaled[k] * task_inertia[k, k]
+        if not SINGULAR_RATIO * bound < 1.0:
+            return DAMPING
+        task_bias = _mv(task_inertia, _mv(JH_inv, h) - jdot_t)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
+        ee_twist = _mv(J, qdot)
+
+        # The end-effector's share of the desired motion (Eq. 16) and its error.
+        rb = r_body[i]
+        r_des = _mv(Rd, rb)
+        p0, p1, p2 = r_des[0], r_des[1], r_des[2]
+        ee_rot_des = _mm(Rd, rotation_object_to_grasp[i])
+        for k in range(3):
+            ee_error[6 * i + k] = des_position[k] + r_des[k] - pose[k, 3]
+        if not _log3_of_product(ee_rot_des, pose[:3, :3], ee_error, 6 * i + 3):
+            return HALF_TURN
+        twist_des = np.empty(6)
+        twist_des[0] = dv0 + (dw1 * p2 - dw2 * p1)
+        twist_des[1] = dv1 + (dw2 * p0 - dw0 * p2)
+        twist_des[2] = dv2 + (dw0 * p1 - dw1 * p0)
+        twist_des[3], twist_des[4], twist_des[5] = dw0, dw1, dw2
+        for k in range(6):
+            ee_error_rate[6 * i + k] = twist_des[k] - ee_twist[k]
+        e_i = ee_error[6 * i : 6 * i + 6]
+        e_rate_i = ee_error_rate[6 * i : 6 * i + 6]
+
+        # The motion part Q_m(i): where the laws differ (laws.py, module docstring).
+        if law == LAW_OIC:  # a_obj at the grasp point, measured object state
+            r = _mv(R, rb)
+            a_ee = _point_acceleration(a_obj, w0, w1, w2, r[0], r[1], r[2])
+        else:
+            accel_des = _point_acceleration(des_accel, dw0, dw1, dw2, p0, p1, p2)
+            a_ee = accel_des + _mv(ee_m_des_inv, _mv(ee_k_d, e_rate_i) + _mv(ee_k_p, e_i))
+            if law == LAW_MIC:  # T(r_i) M_des^-1 F_c_hat (Eq. 15b)
+                r = _mv(R, rb)
+                a_ee[0] += compliance[0] - (r[1] * compliance[5] - r[2] * compliance[4])
+                a_ee[1] += compliance[1] - (r[2] * compliance[3] - r[0] * compliance[5])
+                a_ee[2] += compliance[2] - (r[0] * compliance[4] - r[1] * compliance[3])
+                for k in range(3, 6):
+                    a_ee[k] += compliance[k]
+        Q = F_e_req[6 * i : 6 * i + 6].copy()  # Q_f(i), Eq. 12
+        a_t = np.empty(m)
+        for k in range(m):
+            a_t[k] = a_ee[axes[k]]
+        Q_m = _mv(task_inertia, a_t) + task_bias  # H~ x~_cmd'' + C~
+        Q_t = np.empty(m)
+        for k in range(m):
+            Q_t[k] = Q[axes[k]] + Q_m[k]
+
+        # tau = J^T Q (+ the posture torque in the dynamically consistent null space).
+        stiffness, damping = posture_stiffness[i], posture_damping[i]
+        if nv > m and (stiffness > 0.0 or damping > 0.0):
+            tau0 = stiffness * (rest_qs[i] - q) - damping * qdot
+            tau = _mtv(J_t, Q_t - _mv(task_inertia, _mv(JH_inv, tau0))) + tau0
+        else:
+            tau = _mtv(J_t, Q_t)
+        if not _finite(tau):
+            return NONFINITE_EFFORT
+        bounds = effort_bounds[i]
+        for a in range(nv):
+            value = tau[a]
+            bound_a = bounds[a]
+            out[raw_at + joint_at + a] = value
+            out[efforts_at + joint_at + a] = min(max(value, -bound_a), bound_a)
+            mask_out[joint_at + a] = abs(value) > bound_a
+        joint_at += nv
+    return OK
+
+
+@njit(cache=True)
+def _point_acceleration(accel, w0, w1, w2, r0, r1, r2):  # type: ignore[no-untyped-def]
+    """(a + alpha x r + w x (w x r), alpha): trajectory.grasp_point_acceleration."""
+    a0, a1, a2, b0, b1, b2 = accel[0], accel[1], accel[2], accel[3], accel[4], accel[5]
+    c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
+    result = np.empty(6)
+    result[0] = a0 + (b1 * r2 - b2 * r1) + (w1 * c2 - w2 * c1)
+    result[1] = a1 + (b2 * r0 - b0 * r2) + (w2 * c0 - w0 * c2)
+    result[2] = a2 + (b0 * r1 - b1 * r0) + (w0 * c1 - w1 * c0)
+    result[3], result[4], result[5] = b0, b1, b2
+    return result
+
+
+_F1 = types.Array(types.float64, 1, "A")
+_F2 = types.Array(types.float64, 2, "A")
+_I1 = types.Array(types.intp, 1, "A")
+_B1 = types.Array(types.boolean, 1, "A")
+
+
+def signature(n_arms: int) -> Signature:
+    """The kernel's one signature for ``n_arms`` arms: every array float64 (intp for the
+    indices, bool for the mask) of any layout, writable and aligned -- what the controller
+    passes, whatever the caller built its arrays from. Numba converts C- and F-ordered arrays
+    to it, so one compilation serves every caller."""
+    arms_f1, arms_f2 = types.UniTuple(_F1, n_arms), types.UniTuple(_F2, n_arms)
+    arms_i1, arms_float = types.UniTuple(_I1, n_arms), types.UniTuple(types.float64, n_arms)
+    i64, f64 = types.int64, types.float64
+    return i64(
+        _F1, _B1, i64, i64,  # out, mask_out, law, contact_mode
+        _F1, _F2, _F1, _F1, _F2, _F1, _F1,  # object and desired motion
+        arms_f1, _F1, _F1,  # wrenches, contact_given, accel_estimate
+        f64, _F1, _F2,  # mass, gravity, inertia_body
+        arms_f1, _F2, _F2, _F2, _F1,  # r_body, G_b, G#_b, 1 - G#_b G_b, squeeze_body
+        _F2, _F2, _F2, _F2, _F2, _F2,  # the impedances
+        arms_f2,  # rotation_object_to_grasp
+        arms_f1, arms_f1, arms_f2, arms_f1, arms_f2, arms_f2, arms_f1,  # q .. h
+        arms_i1, arms_i1, arms_f2,  # joint_index, task_axes, block_means
+        arms_float, arms_float, arms_f1, arms_f1,  # posture, rest, bounds
+    )  # fmt: skip
+
+
+_compiled: set[int] = set()
+
+
+def compile_for(n_arms: int) -> None:
+    """Compile :func:`tick` for ``n_arms`` arms, or load it from numba's cache (seconds the
+    first time on a machine, then about 0.1 s): done when a controller is built, so that no
+    tick waits for the compiler. Afterwards the kernel takes no other argument types (a
+    call with others raises TypeError: the caller falls back to the reference)."""
+    if n_arms in _compiled:
+        return
+    tick.disable_compile(False)
+    try:
+        tick.compile(signature(n_arms))
+    finally:
+        tick.disable_compile(True)
+    _compiled.add(n_arms)

@@ -1,0 +1,349 @@
+"""The compiled tick (core.tick_kernel) against the numpy reference of CooperativeController.
+
+Two controllers of the same configuration, one with ``compiled=False``, step the same
+sequence of measurements; every output and every diagnostic must agree to rounding, and the
+compiled one must have taken the kernel (not fallen back) wherever the kernel applies. Where
+it does not (bad input, a singular arm, a half-turn error, a filtered estimator, ...), the
+compiled controller must behave exactly like the reference: the same error, the same output,
+the same estimator state afterwards.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pybullet_data
+import pytest
+
+from mic_controller.core import tick_kernel
+from mic_controller.core.arm_model import ArmModel
+from mic_controller.core.estimator import ContactEstimator
+from mic_controller.core.impedance import ImpedanceGains
+from mic_controller.core.laws import (
+    ArmState,
+    ControllerInput,
+    ControlOutput,
+    CooperativeController,
+    Grasp,
+    Law,
+    NonFiniteEffortError,
+    ObjectState,
+    SqueezeSetpoint,
+)
+from mic_controller.core.object_dynamics import RigidObject
+from mic_controller.core.spatial import rotation_from_vector, rotation_vector
+from mic_controller.core.trajectory import RigidMotion
+
+IIWA = os.path.join(pybullet_data.getDataPath(), "kuka_iiwa", "model.urdf")
+EE = "lbr_iiwa_link_7"
+PRISMATIC = Path(__file__).resolve().parents[2] / "config" / "urdf" / "prismatic_1dof.urdf"
+BOX = RigidObject.create(2.0, np.diag([0.0133, 0.0217, 0.0217]))
+HOME = np.array([0.0, 0.0, 0.6])
+GRASPS = [
+    Grasp.create([-0.15, 0.0, 0.0], rotation_from_vector([0.0, np.pi / 2, 0.0])),
+    Grasp.create([0.15, 0.0, 0.0], rotation_from_vector([0.0, -np.pi / 2, 0.0])),
+]
+OBJECT_GAINS = ImpedanceGains.from_values(
+    [4.0, 4.0, 4.0, 0.1, 0.1, 0.1], [80.0] * 3 + [2.0] * 3, [400.0] * 3 + [10.0] * 3
+)
+EE_GAINS = ImpedanceGains.from_values(
+    [2.0, 2.0, 2.0, 0.05, 0.05, 0.05], [60.0] * 3 + [1.5] * 3, [800.0] * 3 + [20.0] * 3
+)
+SQUEEZE = SqueezeSetpoint(((0, 1),), (10.0,))
+SEED_Q = np.array([0.0, 0.7, 0.0, -1.3, 0.0, 0.9, 0.0])
+IIWA_JOINTS = [f"J{i}" for i in range(7)]
+
+
+def iiwa_arms(
+    joint_names: list[str] | None = None, tool: bool = False, task_axes: list[int] | None = None
+) -> list[ArmModel]:
+    offset: dict[str, Any] = {"ee_offset_position": [0.0, 0.0, 0.05]} if tool else {}
+    arms = [
+        ArmModel(
+            IIWA,
+            EE,
+            joint_names,
+            base_position=[-0.8, 0.0, 0.0],
+            task_axes=task_axes,
+            posture_stiffness=20.0,
+            posture_damping=4.0,
+            **offset,
+        ),
+        ArmModel(
+            IIWA,
+            EE,
+            joint_names,
+            base_position=[0.8, 0.0, 0.0],
+            base_rotation=rotation_from_vector([0, 0, np.pi]),
+            task_axes=task_axes,
+            posture_stiffness=20.0,
+            posture_damping=4.0,
+            **offset,
+        ),
+    ]
+    for arm, grasp in zip(arms, GRASPS, strict=True):
+        arm.rest_q = _ik(arm, HOME + grasp.r_com_to_grasp_body, grasp.rotation_object_to_grasp)
+    return arms
+
+
+def _ik(arm: ArmModel, position: np.ndarray, rotation: np.ndarray) -> np.ndarray:
+    q = SEED_Q[: arm.nv].copy()
+    for _ in range(200):
+        terms = arm.compute(q, np.zeros(arm.nv))
+        err = np.concatenate(
+            [position - terms.position, rotation_vector(rotation @ terms.rotation.T)]
+        )
+        if np.abs(err).max() < 1e-11:
+            break
+        J = terms.jacobian
+        q = q + J.T @ np.linalg.solve(J @ J.T + 1e-6 * np.eye(6), err)
+    return q
+
+
+def make_pair(
+    arms: Callable[[], list[ArmModel]] = iiwa_arms,
+    law: Law = Law.MIC,
+    mode: str = "fd1",
+    squeeze: SqueezeSetpoint | None = None,
+    grasps: list[Grasp] | None = None,
+    filter_hz: float | None = None,
+) -> tuple[CooperativeController, CooperativeController]:
+    """The same controller twice: compiled, and the numpy reference."""
+
+    def build(compiled: bool) -> CooperativeController:
+        return CooperativeController(
+            arms(),
+            BOX,
+            GRASPS if grasps is None else grasps,
+            OBJECT_GAINS,
+            EE_GAINS,
+            ContactEstimator(BOX, mode, filter_cutoff_hz=filter_hz),
+            law,
+            squeeze=squeeze or SqueezeSetpoint(),
+            compiled=compiled,
+        )
+
+    return build(True), build(False)
+
+
+def inputs(
+    controller: CooperativeController, ticks: int, seed: int = 0
+) -> Iterator[ControllerInput]:
+    """Measurements near the grasp posture, wandering tick to tick; a desired motion that
+    rotates; wrist wrenches carrying the box; an exact contact wrench for mode exact."""
+    rng = np.random.default_rng(seed)
+    rest = [arm.rest_q for arm in controller.arms]
+    for k in range(ticks):
+        t = 1e-3 * (k + 1)
+        rotation = rotation_from_vector(0.05 * np.sin([t * 40, t * 30 + 1, t * 20 + 2]))
+        desired = RigidMotion(
+            HOME + 0.01 * rng.normal(size=3),
+            rotation_from_vector(0.03 * rng.normal(size=3)),
+            0.1 * rng.normal(size=6),
+            rng.normal(size=6),
+        )
+        obj = ObjectState(HOME + 0.005 * rng.normal(size=3), rotation, 0.1 * rng.normal(size=6))
+        arms = [
+            ArmState(
+                q + 0.02 * rng.normal(size=q.shape),
+                0.1 * rng.normal(size=q.shape),
+                np.array([0.0, 0.0, 9.8, 0.0, 0.0, 0.0]) + rng.normal(size=6),
+            )
+            for q in rest
+        ]
+        yield ControllerInput(t, obj, arms, desired, rng.normal(size=6))
+
+
+def assert_same(compiled: ControlOutput, reference: ControlOutput) -> None:
+    for name in ("efforts", "efforts_unsaturated", "saturated"):
+        for a, b in zip(getattr(compiled, name), getattr(reference, name), strict=True):
+            np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=name)
+    for field in dataclasses.fields(compiled.diagnostics):
+        a, b = getattr(compiled.diagnostics, field.name), getattr(reference.diagnostics, field.name)
+        np.testing.assert_allclose(a, b, rtol=1e-9, atol=1e-9, err_msg=field.name)
+
+
+def run_both(
+    pair: tuple[CooperativeController, CooperativeController],
+    ticks: int = 12,
+    seed: int = 0,
+    expect_kernel: bool = True,
+) -> None:
+    """Step both controllers on the same inputs; the compiled one through the kernel (or,
+    with ``expect_kernel`` False, through the reference) on every tick."""
+    compiled, reference = pair
+    for inp in inputs(reference, ticks, seed):
+        kernel_output = compiled._compiled_step(inp)
+        assert (kernel_output is not None) == expect_kernel
+        out = kernel_output if kernel_output is not None else compiled.step(inp)
+        assert_same(out, reference.step(inp))
+
+
+@pytest.mark.parametrize("law", list(Law))
+@pytest.mark.parametrize("mode", ["exact", "fd1", "fd2", "fd3", "desired", "commanded"])
+def test_every_law_and_estimator_mode_agrees_with_the_reference(law: Law, mode: str) -> None:
+    run_both(make_pair(law=law, mode=mode))
+
+
+@pytest.mark.parametrize("law", list(Law))
+def test_a_squeeze_setpoint_agrees_with_the_reference(law: Law) -> None:
+    run_both(make_pair(law=law, mode="exact", squeeze=SQUEEZE))
+
+
+def test_joints_in_another_order_and_a_tool_frame_agree_with_the_reference() -> None:
+    order = [f"lbr_iiwa_joint_{i}" for i in (3, 1, 7, 2, 5, 4, 6)]
+    run_both(make_pair(lambda: iiwa_arms(joint_names=order, tool=True), squeeze=SQUEEZE))
+
+
+def test_a_subset_of_task_axes_agrees_with_the_reference() -> None:
+    run_both(make_pair(lambda: iiwa_arms(task_axes=[0, 2, 4]), law=Law.MIC))
+
+
+def test_one_dof_arms_agree_with_the_reference() -> None:
+    """The paper's prismatic arm (one task axis, one joint, no posture)."""
+
+    def arms() -> list[ArmModel]:
+        return [
+            ArmModel(PRISMATIC, "ee", task_axes=[0], base_position=[-0.5, 0.0, 0.0]),
+            ArmModel(
+                PRISMATIC,
+                "ee",
+                task_axes=[0],
+                base_position=[0.5, 0.0, 0.0],
+                base_rotation=rotation_from_vector([0, 0, np.pi]),
+            ),
+        ]
+
+    turned = rotation_from_vector([0.0, 0.0, np.pi])  # the right arm's frame faces the box
+    grasps = [Grasp.create([-0.15, 0.0, 0.0]), Grasp.create([0.15, 0.0, 0.0], turned)]
+    for law in Law:
+        run_both(make_pair(arms, law=law, mode="exact", grasps=grasps))
+    for law in Law:  # one arm alone, as in the paper's case study
+        run_both(make_pair(lambda: arms()[:1], law=law, mode="fd1", grasps=grasps[:1]))
+
+
+def test_a_filtered_estimator_takes_the_reference() -> None:
+    run_both(make_pair(mode="fd1", filter_hz=50.0), expect_kernel=False)
+
+
+def test_edits_between_ticks_reach_the_compiled_tick() -> None:
+    """Limits, posture and grasps may be changed at any time, as for the reference."""
+    pair = make_pair(mode="exact", squeeze=SQUEEZE)
+    run_both(pair, ticks=3)
+    for c in pair:
+        c.arms[0].effort_limits[:] = 5.0  # in place
+        c.arms[1].rest_q = c.arms[1].rest_q + 0.1  # replaced
+        c.arms[1].posture_stiffness = 50.0
+        c.grasps = [GRASPS[0], Grasp.create([0.15, 0.02, 0.0], GRASPS[1].rotation_object_to_grasp)]
+    run_both(pair, ticks=3, seed=1)
+    assert pair[0].step(next(inputs(pair[0], 1))).any_saturated
+
+
+def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
+    obj = dataclasses.replace(inp.object, **{k: v for k, v in changes.items() if k != "q"})
+    arms = list(inp.arms)
+    if "q" in changes:
+        arms[1] = dataclasses.replace(arms[1], q=changes["q"])
+    return dataclasses.replace(inp, object=obj, arms=arms)
+
+
+@pytest.mark.parametrize(
+    "changes",
+    [
+        {"twist": np.array([0.0, np.nan, 0.0, 0.0, 0.0, 0.0])},
+        {"position": np.zeros(4)},
+        {"position": [0.0, 0.0, 0.6]},
+        {"rotation": np.diag([1.0, 1.0, -1.0])},
+        {"rotation": 2.0 * np.eye(3)},
+        {"q": np.full(7, np.inf)},
+        {"q": np.zeros(6)},
+        {"q": np.zeros(7, dtype=np.float32)},
+    ],
+    ids=["nan", "shape", "list", "reflection", "not-a-rotation", "inf-q", "short-q", "float32"],
+)
+def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
+    changes: dict[str, Any],
+) -> None:
+    compiled, reference = make_pair(mode="fd1")
+    good = list(inputs(reference, 4))
+    for inp in good[:2]:
+        assert_same(compiled.step(inp), reference.step(inp))
+    bad = _bad(good[2], **changes)
+    errors: list[str | None] = []
+    for c in (compiled, reference):
+        try:
+            c.step(bad)
+            errors.append(None)
+        except ValueError as exc:
+            errors.append(str(exc))
+    assert errors[0] == errors[1]
+    assert_same(compiled.step(good[3]), reference.step(good[3]))  # the same history
+
+
+def test_a_reflected_rotation_is_solved_at_the_measured_rotation_like_the_reference() -> None:
+    """A rotation orthonormal to 1e-9 but not to rounding: the body-frame distribution does
+    not apply, the reference solves Eq. 9 at R; the compiled controller gives the same."""
+    compiled, reference = make_pair(mode="exact")
+    inp = next(inputs(reference, 1))
+    R = inp.object.rotation @ rotation_from_vector([1e-9, 0.0, 0.0]) + 1e-10 * np.eye(3)
+    inp = _bad(inp, rotation=R)
+    assert compiled._compiled_step(inp) is None
+    assert_same(compiled.step(inp), reference.step(inp))
+
+
+def test_a_singular_arm_is_damped_as_by_the_reference() -> None:
+    compiled, reference = make_pair(mode="exact")
+    inp = next(inputs(reference, 1))
+    stretched = _bad(inp, q=np.zeros(7))  # the iiwa straight up: J H^-1 J^T is singular
+    assert compiled._compiled_step(stretched) is None
+    out = compiled.step(stretched)
+    assert out.diagnostics.jacobian_damped
+    assert_same(out, reference.step(stretched))
+
+
+def test_a_half_turn_orientation_error_is_decided_by_the_reference() -> None:
+    compiled, reference = make_pair(mode="exact")
+    inp = next(inputs(reference, 1))
+    flipped = dataclasses.replace(
+        inp,
+        desired=dataclasses.replace(
+            inp.desired, rotation=inp.object.rotation @ rotation_from_vector([0.0, 0.0, 3.13])
+        ),
+    )
+    assert compiled._compiled_step(flipped) is None
+    assert_same(compiled.step(flipped), reference.step(flipped))
+
+
+def test_a_non_finite_effort_raises_as_in_the_reference() -> None:
+    compiled, reference = make_pair(mode="exact")
+    inp = next(inputs(reference, 1))
+    messages = []
+    for c in (compiled, reference):
+        c.arms[1].rest_q = np.full(7, np.nan)
+        with pytest.raises(NonFiniteEffortError) as info:
+            c.step(inp)
+        messages.append(str(info.value))
+    assert messages[0] == messages[1]
+
+
+def test_the_kernel_outputs_are_fresh_arrays_every_tick() -> None:
+    """A caller may keep a tick's output: the next tick must not overwrite it."""
+    compiled, _ = make_pair(mode="exact")
+    ticks = list(inputs(compiled, 2))
+    first = compiled.step(ticks[0])
+    kept = [e.copy() for e in first.efforts], first.diagnostics.ee_error.copy()
+    compiled.step(ticks[1])
+    for a, b in zip(first.efforts, kept[0], strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(first.diagnostics.ee_error, kept[1])
+
+
+def test_the_signature_is_compiled_once_per_arm_count() -> None:
+    make_pair()
+    assert 2 in tick_kernel._compiled
+    assert len(tick_kernel.tick.signatures) == len(tick_kernel._compiled)

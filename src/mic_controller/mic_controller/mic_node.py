@@ -789,6 +789,13 @@ class MicNode(Node):
             try:
                 output = self.controller.step(self._inputs(stamp, arms_q, self._split(qdot_all)))
                 efforts = output.efforts
+                if self.controller.reference_ticks and "reference" not in self._warned:
+                    self._warned.add("reference")
+                    self.get_logger().info(
+                        f"tick at {stamp * 1e-9:.3f} s computed by the numpy reference: the "
+                        "compiled tick does not cover it (core.tick_kernel); further ones are "
+                        "not logged"
+                    )
             except NonFiniteEffortError as exc:
                 status |= MicState.STATUS_NONFINITE_OUTPUT
                 self.counters.nonfinite_efforts += 1

@@ -209,6 +209,9 @@ class CooperativeController:
     # Compute the ticks it covers with the compiled kernel (core.tick_kernel); False: every
     # tick through the numpy code of step() (the reference the kernel is tested against).
     compiled: bool = True
+    # Ticks the numpy reference computed although ``compiled`` was on (the kernel could not
+    # decide them, or does not cover this configuration).
+    reference_ticks: int = field(default=0, init=False, compare=False)
     _accel_commanded_last: FloatArray = field(default_factory=lambda: np.zeros(6), repr=False)
     # Eq. 9 in the body frame, for the grasps and weight it was built for (see _body_frame),
     # and each arm's effort clip bounds: kept between ticks.
@@ -296,6 +299,7 @@ class CooperativeController:
             output = self._compiled_step(inp)
             if output is not None:
                 return output
+            self.reference_ticks += 1
         return self._reference_step(inp)
 
     def _reference_step(self, inp: ControllerInput) -> ControlOutput:

@@ -439,7 +439,11 @@ class CooperativeController:
         if estimator.mode is EstimatorMode.EXACT:
             if exact is None:
                 return None  # the reference names the missing exact contact wrench
-        elif estimator.filtered or estimator.object is not obj or not _sample_arrays(o, des):
+        elif (
+            estimator.filtered
+            or estimator.object is not obj
+            or not _sample_arrays(estimator.mode, o, des)
+        ):
             return None
         if not ((type(t) is float or type(t) is np.float64) and math.isfinite(t)):
             return None
@@ -456,21 +460,10 @@ class CooperativeController:
         while len(saturation) < n:
             saturation.append(Saturation())
 
-        # The kernel's per-arm arguments; the live attributes, every tick (they may be
-        # replaced or edited at any time, as for the reference).
-        r_body: list[FloatArray] = []
-        rotation_og: list[FloatArray] = []
-        wrenches, qs, qdots, poses, jdots, jacobians, h_invs, biases = (
-            [],
-            [],
-            [],
-            [],
-            [],
-            [],
-            [],
-            [],
-        )
-        index, axes, block_means, stiffness, damping, rest, bounds = [], [], [], [], [], [], []
+        # The kernel's per-arm arguments (tick_kernel.PER_ARM), a row per arm; the live
+        # attributes, every tick (they may be replaced or edited at any time, as for the
+        # reference).
+        rows = []
         for arm, state, grasp, sat in zip(arms, states, grasps, saturation[:n], strict=True):
             q, qdot = state.q, state.qdot
             if not (type(q) is np.ndarray and type(qdot) is np.ndarray):
@@ -478,23 +471,27 @@ class CooperativeController:
             if q.shape != arm._shape or qdot.shape != arm._shape:
                 return None  # Pinocchio would refuse them: the reference names the arm
             pose, jdot, J, H_inv, h = arm.pinocchio_terms(q, qdot)
-            wrenches.append(state.wrench_on_object)
-            r_body.append(grasp.r_com_to_grasp_body)
-            rotation_og.append(grasp.rotation_object_to_grasp)
-            qs.append(q)
-            qdots.append(qdot)
-            poses.append(pose)
-            jdots.append(jdot)
-            jacobians.append(J)
-            h_invs.append(H_inv)
-            biases.append(h)
-            index.append(arm.joint_index)
-            axes.append(arm.task_axes)
-            block_means.append(arm.block_mean)
-            stiffness.append(float(arm.posture_stiffness))
-            damping.append(float(arm.posture_damping))
-            rest.append(arm.rest_q)
-            bounds.append(sat.upper(arm.effort_limits))
+            rows.append(
+                (
+                    state.wrench_on_object,
+                    grasp.r_com_to_grasp_body,
+                    grasp.rotation_object_to_grasp,
+                    q,
+                    qdot,
+                    pose,
+                    jdot,
+                    J,
+                    H_inv,
+                    h,
+                    arm.joint_index,
+                    arm.task_axes,
+                    arm.block_mean,
+                    float(arm.posture_stiffness),
+                    float(arm.posture_damping),
+                    arm.rest_q,
+                    sat.upper(arm.effort_limits),
+                )
+            )
         out = np.empty(layout.size)
         clipped = np.empty(layout.nv_total, dtype=bool)
         squeeze_body = self._squeeze_body(body) if self.squeeze.pairs else _EMPTY
@@ -517,13 +514,11 @@ class CooperativeController:
                 des.rotation,
                 des.twist,
                 des.accel,
-                tuple(wrenches),
                 _ZEROS6 if exact is None else exact,
                 _ZEROS6 if accel is None else accel,
                 float(obj.mass),
                 obj.gravity_world,
                 obj.inertia_body,
-                tuple(r_body),
                 distribution.G,
                 distribution.G_pinv,
                 distribution.null_projector,
@@ -534,21 +529,7 @@ class CooperativeController:
                 eg.m_des_inv,
                 eg.k_d,
                 eg.k_p,
-                tuple(rotation_og),
-                tuple(qs),
-                tuple(qdots),
-                tuple(poses),
-                tuple(jdots),
-                tuple(jacobians),
-                tuple(h_invs),
-                tuple(biases),
-                tuple(index),
-                tuple(axes),
-                tuple(block_means),
-                tuple(stiffness),
-                tuple(damping),
-                tuple(rest),
-                tuple(bounds),
+                *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
             )
         except TypeError:  # an argument of a type the kernel does not take (a list, float32)
             status = tick_kernel.NOT_TYPED
@@ -601,23 +582,19 @@ _LAW_CODES = (
 )
 
 
-def _sample_arrays(o: ObjectState, des: RigidMotion) -> bool:
-    """The arrays the contact estimator reads before the compiled tick are float64 numpy
-    arrays of the right shapes (their values the kernel checks)."""
-    p, R, v, a = o.position, o.rotation, o.twist, des.accel
-    return (
-        type(p) is np.ndarray
-        and type(R) is np.ndarray
-        and type(v) is np.ndarray
-        and type(a) is np.ndarray
-        and p.dtype is _FLOAT64
-        and R.dtype is _FLOAT64
-        and v.dtype is _FLOAT64
-        and a.dtype is _FLOAT64
-        and p.shape == (3,)
-        and R.shape == (3, 3)
-        and v.shape == (6,)
-        and a.shape == (6,)
+def _sample_arrays(mode: EstimatorMode, o: ObjectState, des: RigidMotion) -> bool:
+    """The arrays the contact estimator in ``mode`` reads before the compiled tick are
+    float64 numpy arrays of the right shapes (their values the kernel checks)."""
+    if mode is EstimatorMode.FD1 or mode is EstimatorMode.FD3:
+        arrays: tuple[tuple[object, tuple[int, ...]], ...] = ((o.twist, (6,)),)
+    elif mode is EstimatorMode.FD2:
+        arrays = ((o.position, (3,)), (o.rotation, (3, 3)))
+    elif mode is EstimatorMode.DESIRED:
+        arrays = ((des.accel, (6,)),)
+    else:
+        return True
+    return all(
+        type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == shape for x, shape in arrays
     )
 
 

@@ -54,6 +54,27 @@ LAW_OIC = 1
 LAW_IMPEDANCE = 2
 
 # Contact wrench F_c_hat: given (estimator mode exact) or Eq. 21 from the acceleration estimate.
+# The kernel's per-arm arguments, one tuple each, last and in this order.
+PER_ARM = (
+    "wrench_on_object",
+    "r_com_to_grasp_body",
+    "rotation_object_to_grasp",
+    "q",
+    "qdot",
+    "pose",
+    "jdot_qdot",
+    "jacobian",
+    "mass_matrix_inv",
+    "bias",
+    "joint_index",
+    "task_axes",
+    "block_mean",
+    "posture_stiffness",
+    "posture_damping",
+    "rest_q",
+    "effort_bound",
+)
+
 CONTACT_GIVEN = 0
 CONTACT_EQ21 = 1
 
@@ -219,21 +240,48 @@ def _proper(R: np.ndarray) -> bool:
 @njit(cache=True)
 def _log3_of_product(Ra: np.ndarray, Rb: np.ndarray, out: np.ndarray, at: int) -> bool:
     """out[at:at+3] = log3(Ra Rb^T), the rotation vector [rad]; False near a half turn."""
-    d = np.empty((3, 3))
+    trace = 0.0
     for i in range(3):
-        for j in range(3):
-            d[i, j] = Ra[i, 0] * Rb[j, 0] + Ra[i, 1] * Rb[j, 1] + Ra[i, 2] * Rb[j, 2]
-    c = 0.5 * (d[0, 0] + d[1, 1] + d[2, 2] - 1.0)
-    c = min(1.0, max(-1.0, c))
+        trace += Ra[i, 0] * Rb[i, 0] + Ra[i, 1] * Rb[i, 1] + Ra[i, 2] * Rb[i, 2]
+    c = min(1.0, max(-1.0, 0.5 * (trace - 1.0)))
     theta = math.acos(c)
     if theta > math.pi - HALF_TURN_MARGIN:
         return False
     # theta / sin(theta), by its series where the quotient loses digits
     t = 1.0 + theta * theta / 6.0 if theta < 1e-4 else theta / math.sin(theta)
-    out[at] = 0.5 * t * (d[2, 1] - d[1, 2])
-    out[at + 1] = 0.5 * t * (d[0, 2] - d[2, 0])
-    out[at + 2] = 0.5 * t * (d[1, 0] - d[0, 1])
+    for k in range(3):  # the axial vector of D - D^T, D = Ra Rb^T: D[i, j] - D[j, i]
+        i, j = (k + 2) % 3, (k + 1) % 3
+        d_ij = Ra[i, 0] * Rb[j, 0] + Ra[i, 1] * Rb[j, 1] + Ra[i, 2] * Rb[j, 2]
+        d_ji = Ra[j, 0] * Rb[i, 0] + Ra[j, 1] * Rb[i, 1] + Ra[j, 2] * Rb[i, 2]
+        out[at + k] = 0.5 * t * (d_ij - d_ji)
     return True
+
+
+@njit(cache=True)
+def _is_range(index: np.ndarray, size: int) -> bool:
+    """index is 0, 1, ..., size - 1."""
+    if index.shape[0] != size:
+        return False
+    for k in range(size):  # noqa: SIM110 - a loop compiles to less than all() of a generator
+        if index[k] != k:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _reordered(J, H_inv, h, index):  # type: ignore[no-untyped-def]
+    """J's columns, H^-1's rows and columns and h's entries in command order."""
+    nv = index.shape[0]
+    J_c = np.empty((6, nv))
+    H_inv_c = np.empty((nv, nv))
+    h_c = np.empty(nv)
+    for a in range(nv):
+        h_c[a] = h[index[a]]
+        for row in range(6):
+            J_c[row, a] = J[row, index[a]]
+        for b in range(nv):
+            H_inv_c[a, b] = H_inv[index[a], index[b]]
+    return J_c, H_inv_c, h_c
 
 
 @njit(cache=True)
@@ -299,13 +347,11 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     des_rotation,
     des_twist,
     des_accel,
-    wrenches,
     contact_given,
     accel_estimate,
     mass,
     gravity,
     inertia_body,
-    r_body,
     G_b,
     G_pinv_b,
     null_b,
@@ -316,6 +362,9 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     ee_m_des_inv,
     ee_k_d,
     ee_k_p,
+    # per arm, a tuple each (PER_ARM, in this order)
+    wrenches,
+    r_body,
     rotation_object_to_grasp,
     qs,
     qdots,
@@ -455,21 +504,18 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         q, qdot, pose = qs[i], qdots[i], poses[i]
         index, axes = joint_index[i], task_axes[i]
         nv, m = q.shape[0], axes.shape[0]
-        # Command order and task rows (ArmModel.compute).
-        J = np.empty((6, nv))
-        H_inv = np.empty((nv, nv))
-        h = np.empty(nv)
-        for a in range(nv):
-            h[a] = biases[i][index[a]]
-            for row in range(6):
-                J[row, a] = jacobians[i][row, index[a]]
-            for b in range(nv):
-                H_inv[a, b] = mass_matrix_invs[i][index[a], index[b]]
-        J_t = np.empty((m, nv))
-        jdot_t = np.empty(m)
-        for k in range(m):
-            J_t[k] = J[axes[k]]
-            jdot_t[k] = jdot_qdots[i][axes[k]]
+        # Command order and task rows (ArmModel.compute); Pinocchio's own arrays where they
+        # are in that order already.
+        J, H_inv, h = jacobians[i], mass_matrix_invs[i], biases[i]
+        if not _is_range(index, nv):
+            J, H_inv, h = _reordered(J, H_inv, h, index)
+        J_t, jdot_t = J, jdot_qdots[i]
+        if not _is_range(axes, 6):
+            J_t = np.empty((m, nv))
+            jdot_t = np.empty(m)
+            for k in range(m):
+                J_t[k] = J[axes[k]]
+                jdot_t[k] = jdot_qdots[i][axes[k]]
         JH_inv = _mm(J_t, H_inv)  # J H^-1
         A = _mmt(JH_inv, J_t)  # J H^-1 J^T
         task_inertia, positive = _cholesky_inverse(A)  # H~ (Eq. 2), undamped
@@ -579,11 +625,11 @@ def signature(n_arms: int) -> Signature:
     return i64(
         _F1, _B1, i64, i64,  # out, mask_out, law, contact_mode
         _F1, _F2, _F1, _F1, _F2, _F1, _F1,  # object and desired motion
-        arms_f1, _F1, _F1,  # wrenches, contact_given, accel_estimate
+        _F1, _F1,  # contact_given, accel_estimate
         f64, _F1, _F2,  # mass, gravity, inertia_body
-        arms_f1, _F2, _F2, _F2, _F1,  # r_body, G_b, G#_b, 1 - G#_b G_b, squeeze_body
+        _F2, _F2, _F2, _F1,  # G_b, G#_b, 1 - G#_b G_b, squeeze_body
         _F2, _F2, _F2, _F2, _F2, _F2,  # the impedances
-        arms_f2,  # rotation_object_to_grasp
+        arms_f1, arms_f1, arms_f2,  # wrenches, r_body, rotation_object_to_grasp
         arms_f1, arms_f1, arms_f2, arms_f1, arms_f2, arms_f2, arms_f1,  # q .. h
         arms_i1, arms_i1, arms_f2,  # joint_index, task_axes, block_means
         arms_float, arms_float, arms_f1, arms_f1,  # posture, rest, bounds

@@ -42,6 +42,12 @@ MAX_DAMPING_RATIO = SINGULAR_RATIO
 IntArray = NDArray[np.intp]
 _FLOAT64 = np.dtype(np.float64)
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+# The calls of every tick, looked up once.
+_COMPUTE_ALL_TERMS = pin.computeAllTerms
+_UPDATE_FRAME_PLACEMENT = pin.updateFramePlacement
+_FRAME_CLASSICAL_ACCELERATION = pin.getFrameClassicalAcceleration
+_FRAME_JACOBIAN = pin.getFrameJacobian
+_COMPUTE_MINVERSE = pin.computeMinverse
 
 
 @dataclass(slots=True)
@@ -350,14 +356,14 @@ class ArmModel:
             vp = self._to_pinocchio(v_cmd, self._v)
         # One pass: kinematics with q' (and zero joint acceleration, so data.a is the bias
         # acceleration), joint Jacobians, H (crba, full symmetric) and h = C q' + g.
-        pin.computeAllTerms(model, data, qp, vp)
-        pose = pin.updateFramePlacement(model, data, fid).homogeneous  # a fresh 4x4 array
+        _COMPUTE_ALL_TERMS(model, data, qp, vp)
+        pose = _UPDATE_FRAME_PLACEMENT(model, data, fid).homogeneous  # a fresh 4x4 array
         # J' q': classical acceleration of the frame at zero joint acceleration.
-        jdot_qdot = pin.getFrameClassicalAcceleration(model, data, fid, _WORLD).vector
-        J = pin.getFrameJacobian(model, data, fid, _WORLD)
+        jdot_qdot = _FRAME_CLASSICAL_ACCELERATION(model, data, fid, _WORLD).vector
+        J = _FRAME_JACOBIAN(model, data, fid, _WORLD)
         if J.ndim == 1:  # (6,) if nv = 1
             J = J.reshape(6, 1)
-        H_inv = pin.computeMinverse(model, data, qp)
+        H_inv = _COMPUTE_MINVERSE(model, data, qp)
         return pose, jdot_qdot, J, H_inv, data.nle
 
     @property

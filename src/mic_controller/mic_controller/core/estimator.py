@@ -47,6 +47,11 @@ class EstimatorMode(StrEnum):
         return parse_choice(cls, "estimator mode", name)
 
 
+# The members, looked up once (an enum member's attribute lookup costs ~70 ns every tick).
+_FD1, _FD2, _FD3 = EstimatorMode.FD1, EstimatorMode.FD2, EstimatorMode.FD3
+_DESIRED, _COMMANDED, _EXACT = EstimatorMode.DESIRED, EstimatorMode.COMMANDED, EstimatorMode.EXACT
+
+
 class ObjectSample(NamedTuple):
     """One measurement of the object: time [s], position [m], rotation, twist (6, world).
 
@@ -122,18 +127,18 @@ class ContactEstimator:
             history.clear()  # time went backwards (restart): the differences are meaningless
         history.append(sample)
         mode = self.mode
-        if mode is EstimatorMode.DESIRED:
-            return np.array(accel_desired, dtype=np.float64)
-        if mode is EstimatorMode.COMMANDED:
-            return np.array(accel_commanded_last, dtype=np.float64)
-        if mode is EstimatorMode.FD1 and len(history) >= 2:
+        if mode is _FD1 and len(history) >= 2:
             s0, s1 = history[-2], history[-1]
             return (s1.twist - s0.twist) / (s1.t - s0.t)  # Eq. 20, first form
-        if mode is EstimatorMode.FD3 and len(history) >= 3:
+        if mode is _DESIRED:
+            return np.array(accel_desired, dtype=np.float64)
+        if mode is _COMMANDED:
+            return np.array(accel_commanded_last, dtype=np.float64)
+        if mode is _FD3 and len(history) >= 3:
             s0, s1, s2 = history
             dt = 0.5 * (s2.t - s0.t)
             return (3.0 * s2.twist - 4.0 * s1.twist + s0.twist) / (2.0 * dt)
-        if mode is EstimatorMode.FD2 and len(history) >= 3:
+        if mode is _FD2 and len(history) >= 3:
             s0, s1, s2 = history  # Eq. 20, second form
             dt_a, dt_b = s1.t - s0.t, s2.t - s1.t
             accel = np.empty(6)
@@ -162,7 +167,7 @@ class ContactEstimator:
         itself (the compiled tick, which needs an estimator without a filter): the history
         updated with ``sample``, and x_hat'' (None in mode ``exact``: the caller uses the
         exact contact wrench)."""
-        if self.mode is EstimatorMode.EXACT:
+        if self.mode is _EXACT:
             self._history.append(sample)
             return None
         accel = self.acceleration_estimate(sample, accel_desired, accel_commanded_last)

@@ -69,6 +69,14 @@ except ImportError:  # pragma: no cover - numba is in requirements.lock
     tick_kernel = None  # type: ignore[assignment]
 
 _FLOAT64 = np.dtype(np.float64)
+# Enum members looked up once (an enum member's attribute lookup costs ~70 ns every tick).
+_EXACT, _FD1, _FD2, _FD3 = (
+    EstimatorMode.EXACT,
+    EstimatorMode.FD1,
+    EstimatorMode.FD2,
+    EstimatorMode.FD3,
+)
+_DESIRED = EstimatorMode.DESIRED
 _EYE3 = np.eye(3)
 _EMPTY = np.zeros(0)
 _ZEROS6 = np.zeros(6)
@@ -227,6 +235,11 @@ class CooperativeController:
         default_factory=list, init=False, repr=False, compare=False
     )
     _layout: tick_kernel.Layout | None = field(default=None, init=False, repr=False, compare=False)
+    # The kernel's packed constants (_kernel_constants) and the objects they were packed from.
+    _constants_key: tuple[object, ...] = field(default=(), init=False, repr=False, compare=False)
+    _constants: tuple[FloatArray, FloatArray, FloatArray, FloatArray] = field(
+        default=(_EMPTY, _EMPTY, _EMPTY, _EMPTY), init=False, repr=False, compare=False
+    )
 
     def __post_init__(self) -> None:
         if len(self.arms) != len(self.grasps) or not self.arms:
@@ -426,6 +439,38 @@ class CooperativeController:
         )
         return ControlOutput(efforts, raw, clipped, diagnostics)
 
+    def _kernel_constants(
+        self, body: BodyFrameDistribution
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+        """The kernel's object model, grasp distribution, squeeze and impedances
+        (tick_kernel.pack_constants), packed again when the object, the body-frame
+        distribution, the squeeze or either gains are other objects than at the last tick
+        (none is edited in place: a change replaces it)."""
+        assert tick_kernel is not None
+        og, eg, obj = self.object_gains, self.ee_gains, self.obj
+        squeeze_body = self._squeeze_body(body) if self.squeeze.pairs else _EMPTY
+        key = self._constants_key
+        if not (
+            key
+            and key[0] is obj
+            and key[1] is body
+            and key[2] is og
+            and key[3] is eg
+            and key[4] is squeeze_body
+        ):
+            distribution = body.body
+            object_model, packed, impedances = tick_kernel.pack_constants(
+                obj.gravity_world,
+                obj.inertia_body,
+                distribution.G,
+                distribution.G_pinv,
+                distribution.null_projector,
+                [og.m_des_inv, og.k_d, og.k_p, eg.m_des_inv, eg.k_d, eg.k_p],
+            )
+            self._constants = (object_model, packed, squeeze_body, impedances)
+            self._constants_key = (obj, body, og, eg, squeeze_body)
+        return self._constants
+
     def _compiled_step(self, inp: ControllerInput) -> ControlOutput | None:  # noqa: PLR0911
         """step() through core.tick_kernel, or None where the kernel does not apply or cannot
         decide (see its module docstring): then nothing has changed and the reference runs.
@@ -436,14 +481,11 @@ class CooperativeController:
         estimator, obj = self.estimator, self.obj
         exact = inp.contact_wrench_exact
         o, des, t = inp.object, inp.desired, inp.t
-        if estimator.mode is EstimatorMode.EXACT:
+        mode = estimator.mode
+        if mode is _EXACT:
             if exact is None:
                 return None  # the reference names the missing exact contact wrench
-        elif (
-            estimator.filtered
-            or estimator.object is not obj
-            or not _sample_arrays(estimator.mode, o, des)
-        ):
+        elif estimator.filtered or estimator.object is not obj or not _sample_arrays(mode, o, des):
             return None
         if not ((type(t) is float or type(t) is np.float64) and math.isfinite(t)):
             return None
@@ -494,13 +536,12 @@ class CooperativeController:
             )
         out = np.empty(layout.size)
         clipped = np.empty(layout.nv_total, dtype=bool)
-        squeeze_body = self._squeeze_body(body) if self.squeeze.pairs else _EMPTY
 
         snapshot = estimator.state()
         accel = estimator.begin(
             ObjectSample(t, o.position, o.rotation, o.twist), des.accel, self._accel_commanded_last
         )
-        og, eg, distribution = self.object_gains, self.ee_gains, body.body
+        distribution = body.body
         try:
             status = tick_kernel.tick(
                 out,
@@ -517,18 +558,7 @@ class CooperativeController:
                 _ZEROS6 if exact is None else exact,
                 _ZEROS6 if accel is None else accel,
                 float(obj.mass),
-                obj.gravity_world,
-                obj.inertia_body,
-                distribution.G,
-                distribution.G_pinv,
-                distribution.null_projector,
-                squeeze_body,
-                og.m_des_inv,
-                og.k_d,
-                og.k_p,
-                eg.m_des_inv,
-                eg.k_d,
-                eg.k_p,
+                *self._kernel_constants(body),
                 *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
             )
         except TypeError:  # an argument of a type the kernel does not take (a list, float32)
@@ -585,17 +615,23 @@ _LAW_CODES = (
 def _sample_arrays(mode: EstimatorMode, o: ObjectState, des: RigidMotion) -> bool:
     """The arrays the contact estimator in ``mode`` reads before the compiled tick are
     float64 numpy arrays of the right shapes (their values the kernel checks)."""
-    if mode is EstimatorMode.FD1 or mode is EstimatorMode.FD3:
-        arrays: tuple[tuple[object, tuple[int, ...]], ...] = ((o.twist, (6,)),)
-    elif mode is EstimatorMode.FD2:
-        arrays = ((o.position, (3,)), (o.rotation, (3, 3)))
-    elif mode is EstimatorMode.DESIRED:
-        arrays = ((des.accel, (6,)),)
-    else:
-        return True
-    return all(
-        type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == shape for x, shape in arrays
-    )
+    if mode is _FD1 or mode is _FD3:
+        v = o.twist
+        return type(v) is np.ndarray and v.dtype is _FLOAT64 and v.shape == (6,)
+    if mode is _DESIRED:
+        a = des.accel
+        return type(a) is np.ndarray and a.dtype is _FLOAT64 and a.shape == (6,)
+    if mode is _FD2:
+        p, R = o.position, o.rotation
+        return (
+            type(p) is np.ndarray
+            and type(R) is np.ndarray
+            and p.dtype is _FLOAT64
+            and R.dtype is _FLOAT64
+            and p.shape == (3,)
+            and R.shape == (3, 3)
+        )
+    return True
 
 
 def _checked_object(state: ObjectState) -> tuple[FloatArray, FloatArray, FloatArray, bool]:

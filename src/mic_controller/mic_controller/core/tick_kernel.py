@@ -125,6 +125,26 @@ def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
 
 
 @njit(cache=True)
+def _affine(A: np.ndarray, x: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """A x + b."""
+    y = b.copy()
+    for i in range(A.shape[0]):
+        for j in range(A.shape[1]):
+            y[i] += A[i, j] * x[j]
+    return y
+
+
+@njit(cache=True)
+def _feedback(K_d: np.ndarray, e_rate: np.ndarray, K_p: np.ndarray, e: np.ndarray) -> np.ndarray:
+    """k_d e' + k_p e (6-vectors, 6 x 6 gains)."""
+    y = np.zeros(6)
+    for i in range(6):
+        for j in range(6):
+            y[i] += K_d[i, j] * e_rate[j] + K_p[i, j] * e[j]
+    return y
+
+
+@njit(cache=True)
 def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
     """A^T x."""
     y = np.zeros(A.shape[1])
@@ -350,18 +370,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     contact_given,
     accel_estimate,
     mass,
-    gravity,
-    inertia_body,
-    G_b,
-    G_pinv_b,
-    null_b,
+    object_model,
+    distribution,
     squeeze_body,
-    object_m_des_inv,
-    object_k_d,
-    object_k_p,
-    ee_m_des_inv,
-    ee_k_d,
-    ee_k_p,
+    impedances,
     # per arm, a tuple each (PER_ARM, in this order)
     wrenches,
     r_body,
@@ -384,14 +396,16 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     """One control tick into ``out`` (see :class:`Layout`) and ``mask_out`` (which joints
     clipped); returns a status (OK or why the reference must decide).
 
-    The object: mass [kg], gravity [m/s^2], body-frame inertia [kg m^2]; per grasp (tuples)
-    r_com_to_grasp_body [m] and rotation_object_to_grasp; G_b, G#_b and (1 - G#_b G_b) of the
-    body-frame distribution; ``squeeze_body`` (6n): F_int in the body frame, empty for none;
-    the object's and the end-effectors' impedance (M_des^-1, k_d, k_p). Per arm (tuples):
-    q, q' (command order), the end-effector pose (4 x 4), J' q' (6), J (6 x nv), H^-1 and h
-    as Pinocchio gives them (its joint order), the Pinocchio index of each command-order
-    joint, the task axes, the block-mean operator of damped_inverse, posture stiffness and
-    damping, rest posture and the effort clip bounds.
+    The object: its mass [kg] and ``object_model`` (4 x 3): gravity [m/s^2], then the
+    body-frame inertia [kg m^2]; ``distribution`` (6n x (12 + 6n)): G_b^T, G#_b and
+    (1 - G#_b G_b) of the body-frame grasp distribution side by side; ``squeeze_body`` (6n):
+    F_int in the body frame, empty for none; ``impedances`` (6 x 6 x 6): the object's M_des^-1,
+    k_d, k_p, then the end-effectors'. Per arm (tuples, PER_ARM): the wrist wrench, the grasp
+    (r_com_to_grasp_body [m], rotation_object_to_grasp), q, q' (command order), the
+    end-effector pose (4 x 4), J' q' (6), J (6 x nv), H^-1 and h as Pinocchio gives them (its
+    joint order), the Pinocchio index of each command-order joint, the task axes, the
+    block-mean operator of damped_inverse, posture stiffness and damping, rest posture and
+    the effort clip bounds. See :func:`pack_constants`.
     """
     n = len(qs)
     if not _shapes_fit(
@@ -428,16 +442,17 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         return NONFINITE_INPUT
     if not _proper(rotation):
         return IMPROPER_ROTATION
-    F_e_meas = np.empty(6 * n)
     for i in range(n):
         if not (_finite(wrenches[i]) and _finite(qs[i]) and _finite(qdots[i])):
             return NONFINITE_INPUT
-        F_e_meas[6 * i : 6 * i + 6] = wrenches[i]
     R = rotation
     w0, w1, w2 = twist[3], twist[4], twist[5]
+    obj_m_des_inv, obj_k_d, obj_k_p = impedances[0], impedances[1], impedances[2]
+    ee_m_des_inv, ee_k_d, ee_k_p = impedances[3], impedances[4], impedances[5]
+    G_bT, G_pinv_b, null_b = distribution[:, :6], distribution[:, 6:12], distribution[:, 12:]
 
     # M, F_w, F_o (Eq. 4a): I_world = R I_body R^T.
-    I_w = _mmt(_mm(R, inertia_body), R)
+    I_w = _mmt(_mm(R, object_model[1:]), R)
     M = np.zeros((6, 6))
     for i in range(3):
         M[i, i] = mass
@@ -452,44 +467,54 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     F_w[5] = w0 * Iw1 - w1 * Iw0
     F_o = np.zeros(6)
     for i in range(3):
-        F_o[i] = mass * gravity[i]
+        F_o[i] = mass * object_model[0, i]
 
     # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b).
     if contact_mode == CONTACT_GIVEN:
         F_c = contact_given.copy()
     else:
-        net = _rotate_triples(_mv(G_b, _rotate_triples(F_e_meas, R, True)), R, False)
-        F_c = _mv(M, accel_estimate) + F_w - F_o - net
+        F_e_meas = np.empty(6 * n)
+        for i in range(n):
+            F_e_meas[6 * i : 6 * i + 6] = wrenches[i]
+        net = _rotate_triples(_mtv(G_bT, _rotate_triples(F_e_meas, R, True)), R, False)
+        F_c = _mv(M, accel_estimate)
+        for k in range(6):
+            F_c[k] += F_w[k] - F_o[k] - net[k]
 
-    # Object level (Eq. 5, 10-12).
-    e = out[0:6]
-    e_rate = out[6:12]
-    for i in range(3):
-        e[i] = des_position[i] - position[i]
+    # Object level (Eq. 5, 10-12), into out (see Layout).
+    e, e_rate = out[0:6], out[6:12]
+    for k in range(3):
+        e[k] = des_position[k] - position[k]
     if not _log3_of_product(des_rotation, R, e, 3):
         return HALF_TURN
-    for i in range(6):
-        e_rate[i] = des_twist[i] - twist[i]
-    a_obj = des_accel + _mv(
-        object_m_des_inv, _mv(object_k_d, e_rate) + _mv(object_k_p, e) + F_c
-    )  # Eq. 19
+    for k in range(6):
+        e_rate[k] = des_twist[k] - twist[k]
+    feedback = _feedback(obj_k_d, e_rate, obj_k_p, e)
+    for k in range(6):
+        feedback[k] += F_c[k]
+    a_obj = _affine(obj_m_des_inv, feedback, des_accel)  # Eq. 19
     # The braces of Eq. 10 (the impedance baseline shares only the weight).
-    w_req = -F_o if law == LAW_IMPEDANCE else _mv(M, a_obj) + F_w - F_c - F_o
+    if law == LAW_IMPEDANCE:
+        w_req = -F_o
+    else:
+        w_req = _mv(M, a_obj)
+        for k in range(6):
+            w_req[k] += F_w[k] - F_c[k] - F_o[k]
     F_e_req = _rotate_triples(_mv(G_pinv_b, _rotate_triples(w_req, R, True)), R, False)  # Eq. 11
-    F_e_int = np.zeros(6 * n)
-    if squeeze_body.shape[0] > 0:
-        F_int = _rotate_triples(squeeze_body, R, False)
-        F_e_int = _rotate_triples(_mv(null_b, _rotate_triples(F_int, R, True)), R, False)
-        F_e_req = F_e_req + F_e_int
+    F_e_int = out[30 + 6 * n : 30 + 12 * n]
+    F_e_int[:] = 0.0
+    if squeeze_body.shape[0] > 0:  # the squeeze lines turn with the body (Eq. 11):
+        # (1 - G# G) D F_int,body = D (1 - G#_b G_b) D^T D F_int,body = D (1 - G#_b G_b) F_int,body
+        F_e_int[:] = _rotate_triples(_mv(null_b, squeeze_body), R, False)
+        for k in range(6 * n):
+            F_e_req[k] += F_e_int[k]
     out[12:18] = a_obj
     out[18:24] = F_c
     out[24:30] = w_req
-    base = 30
-    out[base : base + 6 * n] = F_e_req
-    out[base + 6 * n : base + 12 * n] = F_e_int
-    ee_error = out[base + 12 * n : base + 18 * n]
-    ee_error_rate = out[base + 18 * n : base + 24 * n]
-    efforts_at = base + 24 * n
+    out[30 : 30 + 6 * n] = F_e_req
+    ee_error = out[30 + 12 * n : 30 + 18 * n]
+    ee_error_rate = out[30 + 18 * n : 30 + 24 * n]
+    efforts_at = 30 + 24 * n
     nv_total = 0
     for i in range(n):
         nv_total += qs[i].shape[0]
@@ -509,8 +534,9 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         J, H_inv, h = jacobians[i], mass_matrix_invs[i], biases[i]
         if not _is_range(index, nv):
             J, H_inv, h = _reordered(J, H_inv, h, index)
+        all_axes = _is_range(axes, 6)
         J_t, jdot_t = J, jdot_qdots[i]
-        if not _is_range(axes, 6):
+        if not all_axes:
             J_t = np.empty((m, nv))
             jdot_t = np.empty(m)
             for k in range(m):
@@ -521,44 +547,48 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         task_inertia, positive = _cholesky_inverse(A)  # H~ (Eq. 2), undamped
         if not positive:
             return DAMPING
-        diag_A = np.empty(m)
+        P = block_means[i]  # trace(D A^-1) >= 1 / s_min (arm_model._damped_inverse)
+        bound = 0.0
         for k in range(m):
-            diag_A[k] = A[k, k]
-        bound = 0.0  # trace(D A^-1) >= 1 / s_min (arm_model._damped_inverse)
-        scaled = _mv(block_means[i], diag_A)
-        for k in range(m):
-            bound += scaled[k] * task_inertia[k, k]
+            mean = 0.0
+            for j in range(m):
+                mean += P[k, j] * A[j, j]
+            bound += mean * task_inertia[k, k]
         if not SINGULAR_RATIO * bound < 1.0:
             return DAMPING
-        task_bias = _mv(task_inertia, _mv(JH_inv, h) - jdot_t)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
-        ee_twist = _mv(J, qdot)
+        bias = _mv(JH_inv, h)
+        for k in range(m):
+            bias[k] -= jdot_t[k]
+        task_bias = _mv(task_inertia, bias)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
 
         # The end-effector's share of the desired motion (Eq. 16) and its error.
         rb = r_body[i]
-        r_des = _mv(Rd, rb)
-        p0, p1, p2 = r_des[0], r_des[1], r_des[2]
-        ee_rot_des = _mm(Rd, rotation_object_to_grasp[i])
-        for k in range(3):
-            ee_error[6 * i + k] = des_position[k] + r_des[k] - pose[k, 3]
-        if not _log3_of_product(ee_rot_des, pose[:3, :3], ee_error, 6 * i + 3):
+        p0 = Rd[0, 0] * rb[0] + Rd[0, 1] * rb[1] + Rd[0, 2] * rb[2]  # R_des r_b
+        p1 = Rd[1, 0] * rb[0] + Rd[1, 1] * rb[1] + Rd[1, 2] * rb[2]
+        p2 = Rd[2, 0] * rb[0] + Rd[2, 1] * rb[1] + Rd[2, 2] * rb[2]
+        at = 6 * i
+        ee_error[at] = des_position[0] + p0 - pose[0, 3]
+        ee_error[at + 1] = des_position[1] + p1 - pose[1, 3]
+        ee_error[at + 2] = des_position[2] + p2 - pose[2, 3]
+        ee_rotation_des = _mm(Rd, rotation_object_to_grasp[i])
+        if not _log3_of_product(ee_rotation_des, pose[:3, :3], ee_error, at + 3):
             return HALF_TURN
-        twist_des = np.empty(6)
-        twist_des[0] = dv0 + (dw1 * p2 - dw2 * p1)
-        twist_des[1] = dv1 + (dw2 * p0 - dw0 * p2)
-        twist_des[2] = dv2 + (dw0 * p1 - dw1 * p0)
-        twist_des[3], twist_des[4], twist_des[5] = dw0, dw1, dw2
-        for k in range(6):
-            ee_error_rate[6 * i + k] = twist_des[k] - ee_twist[k]
-        e_i = ee_error[6 * i : 6 * i + 6]
-        e_rate_i = ee_error_rate[6 * i : 6 * i + 6]
+        ee_twist = _mv(J, qdot)
+        ee_error_rate[at] = dv0 + (dw1 * p2 - dw2 * p1) - ee_twist[0]
+        ee_error_rate[at + 1] = dv1 + (dw2 * p0 - dw0 * p2) - ee_twist[1]
+        ee_error_rate[at + 2] = dv2 + (dw0 * p1 - dw1 * p0) - ee_twist[2]
+        ee_error_rate[at + 3] = dw0 - ee_twist[3]
+        ee_error_rate[at + 4] = dw1 - ee_twist[4]
+        ee_error_rate[at + 5] = dw2 - ee_twist[5]
 
         # The motion part Q_m(i): where the laws differ (laws.py, module docstring).
         if law == LAW_OIC:  # a_obj at the grasp point, measured object state
             r = _mv(R, rb)
             a_ee = _point_acceleration(a_obj, w0, w1, w2, r[0], r[1], r[2])
         else:
+            e_i, e_rate_i = ee_error[at : at + 6], ee_error_rate[at : at + 6]
             accel_des = _point_acceleration(des_accel, dw0, dw1, dw2, p0, p1, p2)
-            a_ee = accel_des + _mv(ee_m_des_inv, _mv(ee_k_d, e_rate_i) + _mv(ee_k_p, e_i))
+            a_ee = _affine(ee_m_des_inv, _feedback(ee_k_d, e_rate_i, ee_k_p, e_i), accel_des)
             if law == LAW_MIC:  # T(r_i) M_des^-1 F_c_hat (Eq. 15b)
                 r = _mv(R, rb)
                 a_ee[0] += compliance[0] - (r[1] * compliance[5] - r[2] * compliance[4])
@@ -566,22 +596,30 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
                 a_ee[2] += compliance[2] - (r[0] * compliance[4] - r[1] * compliance[3])
                 for k in range(3, 6):
                     a_ee[k] += compliance[k]
-        Q = F_e_req[6 * i : 6 * i + 6].copy()  # Q_f(i), Eq. 12
-        a_t = np.empty(m)
+        if not all_axes:
+            a_t = np.empty(m)
+            for k in range(m):
+                a_t[k] = a_ee[axes[k]]
+            a_ee = a_t
+        Q = _affine(task_inertia, a_ee, task_bias)  # Q_m = H~ x~_cmd'' + C~ ...
         for k in range(m):
-            a_t[k] = a_ee[axes[k]]
-        Q_m = _mv(task_inertia, a_t) + task_bias  # H~ x~_cmd'' + C~
-        Q_t = np.empty(m)
-        for k in range(m):
-            Q_t[k] = Q[axes[k]] + Q_m[k]
+            Q[k] += F_e_req[at + axes[k]]  # ... + Q_f(i) (Eq. 12)
 
         # tau = J^T Q (+ the posture torque in the dynamically consistent null space).
         stiffness, damping = posture_stiffness[i], posture_damping[i]
         if nv > m and (stiffness > 0.0 or damping > 0.0):
-            tau0 = stiffness * (rest_qs[i] - q) - damping * qdot
-            tau = _mtv(J_t, Q_t - _mv(task_inertia, _mv(JH_inv, tau0))) + tau0
+            rest = rest_qs[i]
+            tau0 = np.empty(nv)
+            for a in range(nv):
+                tau0[a] = stiffness * (rest[a] - q[a]) - damping * qdot[a]
+            Q_null = _mv(task_inertia, _mv(JH_inv, tau0))  # Jbar^T tau_0
+            for k in range(m):
+                Q[k] -= Q_null[k]
+            tau = _mtv(J_t, Q)
+            for a in range(nv):
+                tau[a] += tau0[a]
         else:
-            tau = _mtv(J_t, Q_t)
+            tau = _mtv(J_t, Q)
         if not _finite(tau):
             return NONFINITE_EFFORT
         bounds = effort_bounds[i]
@@ -610,6 +648,7 @@ def _point_acceleration(accel, w0, w1, w2, r0, r1, r2):  # type: ignore[no-untyp
 
 _F1 = types.Array(types.float64, 1, "A")
 _F2 = types.Array(types.float64, 2, "A")
+_F3 = types.Array(types.float64, 3, "A")
 _I1 = types.Array(types.intp, 1, "A")
 _B1 = types.Array(types.boolean, 1, "A")
 
@@ -626,9 +665,8 @@ def signature(n_arms: int) -> Signature:
         _F1, _B1, i64, i64,  # out, mask_out, law, contact_mode
         _F1, _F2, _F1, _F1, _F2, _F1, _F1,  # object and desired motion
         _F1, _F1,  # contact_given, accel_estimate
-        f64, _F1, _F2,  # mass, gravity, inertia_body
-        _F2, _F2, _F2, _F1,  # G_b, G#_b, 1 - G#_b G_b, squeeze_body
-        _F2, _F2, _F2, _F2, _F2, _F2,  # the impedances
+        f64, _F2, _F2, _F1,  # mass, object_model, distribution, squeeze_body
+        _F3,  # impedances
         arms_f1, arms_f1, arms_f2,  # wrenches, r_body, rotation_object_to_grasp
         arms_f1, arms_f1, arms_f2, arms_f1, arms_f2, arms_f2, arms_f1,  # q .. h
         arms_i1, arms_i1, arms_f2,  # joint_index, task_axes, block_means
@@ -652,3 +690,19 @@ def compile_for(n_arms: int) -> None:
     finally:
         tick.disable_compile(True)
     _compiled.add(n_arms)
+
+
+def pack_constants(
+    obj_gravity: np.ndarray,
+    obj_inertia_body: np.ndarray,
+    G_b: np.ndarray,
+    G_pinv_b: np.ndarray,
+    null_projector_b: np.ndarray,
+    impedances: list[np.ndarray],
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The kernel's ``object_model``, ``distribution`` and ``impedances`` (see :func:`tick`):
+    three arrays instead of eleven, for a controller to keep while its object, grasp
+    distribution and gains stay the same objects."""
+    object_model = np.vstack([obj_gravity.reshape(1, 3), obj_inertia_body])
+    distribution = np.hstack([G_b.T, G_pinv_b, null_projector_b])
+    return object_model, distribution, np.stack(impedances)

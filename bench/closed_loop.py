@@ -160,6 +160,14 @@ def sim_report(out: Path) -> dict[str, Any]:
     return json.loads(report_file.read_text()) if report_file else {}
 
 
+# mic_run's defaults that the benchmark turns off one at a time, in the same run:
+# (result key suffix, mic_run arguments, what the row says).
+LEVERS = (
+    ("sleep", ("--sim-wait", "sleep"), "the bridge blocking (--sim-wait sleep)"),
+    ("unplaced", ("--cpu-placement", "none"), "the processes unplaced (--cpu-placement none)"),
+)
+
+
 def mic_run(
     scenario: str, seconds: float, out: Path, *extra: str
 ) -> tuple[float, dict[str, Any], dict[str, list[int]]]:
@@ -313,21 +321,21 @@ def main() -> int:
                 f"sensor-to-command at the bridge median {ms(latency.get('p50'))} ms, "
                 f"p99 {ms(latency.get('p99'))} ms (recorded: median {ms(recorded.get('median'))} ms)"
             )
-            # The lever mic_run pulls by default, measured in the same run: the bridge blocking
-            # in its executor instead of polling (sim_node wait:=sleep).
-            blocking = Path(tmp) / f"{scenario}_sleep"
-            rtf_sleep, _, _ = mic_run(scenario, args.seconds, blocking, "--sim-wait", "sleep")
-            latency_sleep = sim_report(blocking).get("sensor_to_command_s", {})
-            results[f"loop_{scenario}_sleep"] = {
-                "rtf": rtf_sleep,
-                "latency_median_s": latency_sleep.get("p50"),
-                "latency_p99_s": latency_sleep.get("p99"),
-            }
-            print(
-                f"  {scenario:14s} the same with the bridge blocking (--sim-wait sleep): "
-                f"{rtf_sleep:5.2f}x, sensor-to-command median {ms(latency_sleep.get('p50'))} ms, "
-                f"p99 {ms(latency_sleep.get('p99'))} ms"
-            )
+            # The levers mic_run pulls by default, each measured in the same run turned off.
+            for lever, lever_args, what in LEVERS:
+                other = Path(tmp) / f"{scenario}_{lever}"
+                rtf_other, _, _ = mic_run(scenario, args.seconds, other, *lever_args)
+                latency_other = sim_report(other).get("sensor_to_command_s", {})
+                results[f"loop_{scenario}_{lever}"] = {
+                    "rtf": rtf_other,
+                    "latency_median_s": latency_other.get("p50"),
+                    "latency_p99_s": latency_other.get("p99"),
+                    "what": what,
+                }
+                print(
+                    f"  {scenario:14s} the same with {what}: {rtf_other:5.2f}x, sensor-to-command "
+                    f"median {ms(latency_other.get('p50'))} ms, p99 {ms(latency_other.get('p99'))} ms"
+                )
         size = joint_state_size(14)
         rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
         results["ping_pong"] = {

@@ -97,14 +97,15 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
-        b = loop.get(f"loop_{scenario}_sleep", {})
-        if b.get("rtf") and s.get("rtf"):
-            lines.append(
-                f"| lever: the bridge blocking (--sim-wait sleep), {scenario} | {fmt(b.get('rtf'))}x, "
-                f"median {fmt(b.get('latency_median_s'), 1e3, 3)} ms, p99 {fmt(b.get('latency_p99_s'), 1e3, 3)} ms | "
-                f"{fmt(s.get('rtf'))}x polling (mic_run's default) | {fmt(s.get('rtf') / b['rtf'])} (polling / blocking) | "
-                "kept while > 1 |"
-            )
+        for lever in ("sleep", "unplaced"):
+            b = loop.get(f"loop_{scenario}_{lever}", {})
+            if b.get("rtf") and s.get("rtf"):
+                lines.append(
+                    f"| lever: {b.get('what', lever)}, {scenario} | {fmt(b.get('rtf'))}x, "
+                    f"median {fmt(b.get('latency_median_s'), 1e3, 3)} ms, p99 {fmt(b.get('latency_p99_s'), 1e3, 3)} ms | "
+                    f"{fmt(s.get('rtf'))}x with mic_run's defaults | {fmt(s.get('rtf') / b['rtf'])} (default / lever off) | "
+                    "kept while > 1 |"
+                )
     rt = loop.get("realtime")
     if rt and "jitter_s" in rt:
         j = rt["jitter_s"]

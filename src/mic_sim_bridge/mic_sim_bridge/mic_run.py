@@ -158,7 +158,9 @@ class Run:
     env: dict[str, str]
     children: list[Child] = field(default_factory=list)
 
-    def start(self, name: str, cmd: list[str | Path], cpus: set[int] | None = None) -> Child:
+    def start(
+        self, name: str, cmd: list[str | Path], cpus: set[int] | None = None, batch: bool = False
+    ) -> Child:
         log = self.out_dir / f"{name}.log"
         handle = log.open("wb")
         popen = subprocess.Popen(
@@ -169,10 +171,14 @@ class Run:
             env=self.env,
             start_new_session=True,  # Ctrl-C on the terminal reaches mic_run only
         )
+        # Set before the child's interpreter is up (it starts its threads later, which
+        # inherit both); a machine that refuses either still runs, unplaced.
         if cpus:
-            # A lockstep ping-pong is wake-up bound: the pair runs much faster on one core.
             with contextlib.suppress(OSError):
                 os.sched_setaffinity(popen.pid, cpus)
+        if batch:  # never preempts a running process when it wakes up (sched(7), SCHED_BATCH)
+            with contextlib.suppress(OSError):
+                os.sched_setscheduler(popen.pid, os.SCHED_BATCH, os.sched_param(0))
         child = Child(name, popen, log, handle)
         self.children.append(child)
         return child
@@ -252,11 +258,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--cpu-placement",
-        choices=("none", "pair"),
-        default="none",
-        help="none (default): the kernel places the processes; pair: the lockstep pair "
-        "(sim_node, mic_node) shares one core and mic_record gets the others (measured slower "
-        "on 2 cores: 0.47x vs 0.55x real time, dual_arm_box)",
+        choices=("apart", "none", "pair"),
+        default=None,
+        help="apart (the default in lockstep): mic_node gets a core of its own, sim_node and "
+        "mic_record share another, mic_record as SCHED_BATCH, so that it runs while the "
+        "bridge polls and never preempts it (measured on 2 cores, dual_arm_box, 5 s: 0.86-0.90x "
+        "vs 0.80-0.84x real time unplaced); none (the default in real time, where it measured "
+        "no better): the kernel places the processes; pair: sim_node and mic_node share one "
+        "core, mic_record gets the others (with --sim-wait sleep; measured slower: 0.47x vs "
+        "0.55x)",
     )
     parser.add_argument(
         "--sim-wait",
@@ -267,6 +277,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "7-17 %% late ticks); sleep: it blocks in its executor",
     )
     args = parser.parse_args(argv)
+    if args.cpu_placement is None:
+        args.cpu_placement = "none" if args.realtime else "apart"
     if args.cpu_placement == "pair" and args.sim_wait == "poll":
         parser.error(
             "--cpu-placement pair puts sim_node and mic_node on one core, where a polling "
@@ -383,12 +395,17 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
         os.environ["ROS_DOMAIN_ID"] = str(domain)
         run = Run(args, out_dir, env)
         available = sorted(os.sched_getaffinity(0))
-        pair_cpus = recorder_cpus = None
+        sim_cpus = mic_cpus = recorder_cpus = None
         if args.cpu_placement == "pair" and len(available) >= 2 and not args.realtime:
-            pair_cpus, recorder_cpus = {available[0]}, set(available[1:])
+            sim_cpus = mic_cpus = {available[0]}
+            recorder_cpus = set(available[1:])
+        elif args.cpu_placement == "apart" and len(available) >= 2:
+            sim_cpus = recorder_cpus = {available[0]}
+            mic_cpus = set(available[1:])
         print(
             f"mic_run: {scenario.name} with {law}, {duration:g} s of sim time "
-            f"({'real time' if args.realtime else 'lockstep'}), ROS_DOMAIN_ID={domain}",
+            f"({'real time' if args.realtime else 'lockstep'}), ROS_DOMAIN_ID={domain}, "
+            f"CPU placement {args.cpu_placement}",
             flush=True,
         )
         rclpy.init(signal_handler_options=rclpy.signals.SignalHandlerOptions.NO)
@@ -415,6 +432,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"^{topics.SIM_SENSORS}$",
                 ],
                 recorder_cpus,
+                batch=args.cpu_placement == "apart",
             )
             run.start(
                 "sim_node",
@@ -436,7 +454,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     "-p",
                     f"timing_report:={out_dir / 'sim_timing.json'}",
                 ],
-                pair_cpus,
+                sim_cpus,
             )
             wait_for_recorder(node, run, deadline, scenario)
             mic_args = [
@@ -460,7 +478,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             run.start(
                 "mic_node",
                 [executable("mic_controller", "mic_node"), "--ros-args", *mic_args],
-                pair_cpus,
+                mic_cpus,
             )
             progress = Progress(duration)
             sim_started = None

@@ -166,6 +166,7 @@ LEVERS = (
     ("sleep", ("--sim-wait", "sleep"), "the bridge blocking (--sim-wait sleep)"),
     ("unplaced", ("--cpu-placement", "none"), "the processes unplaced (--cpu-placement none)"),
 )
+UNPLACED = ("--cpu-placement", "none")
 
 
 def mic_run(
@@ -378,6 +379,21 @@ def main() -> int:
                 "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
             }
             print_realtime(report)
+            # mic_run's placement in real time, turned off in the same run.
+            other = Path(tmp) / f"{key}_unplaced"
+            mic_run("dual_arm_box", args.realtime_seconds, other, "--realtime", *UNPLACED)
+            unplaced = sim_report(other)
+            results[f"{key}_unplaced"] = {
+                "what": "the processes unplaced (--cpu-placement none)",
+                **{
+                    k: unplaced.get(k) for k in ("ticks", "ticks_late", "late_fraction", "jitter_s")
+                },
+            }
+            print(
+                f"  the same with the processes unplaced (--cpu-placement none): "
+                f"{unplaced.get('ticks_late')} of {unplaced.get('ticks')} ticks late "
+                f"({100 * (unplaced.get('late_fraction') or 0.0):.2f} %)"
+            )
             latency = report.get("sensor_to_command_s", {})
             print(
                 f"  mic_node answered {messages.get('/mic/effort_command')} of {report.get('ticks')} ticks; "

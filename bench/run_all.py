@@ -114,6 +114,13 @@ def main() -> int:
             f"({fmt(100 * rt['late_fraction'])} %), tick jitter p99 {fmt(j.get('p99'), 1e3, 3)} ms, "
             f"max {fmt(j.get('max'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
         )
+        off = loop.get("realtime_unplaced", {})
+        if off.get("ticks"):
+            lines.append(
+                f"| lever: {off.get('what')}, real-time mode | {off.get('ticks_late')} of {off['ticks']} ticks late "
+                f"({fmt(100 * (off.get('late_fraction') or 0.0))} %) | {fmt(100 * rt['late_fraction'])} % with mic_run's "
+                f"placement | - | kept while fewer late |"
+            )
         lat = rt.get("sensor_to_command_s", {})
         lines.append(
             f"| real-time mode: ticks mic_node answered, sensor-to-command at the bridge | "

@@ -258,15 +258,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     )
     parser.add_argument(
         "--cpu-placement",
-        choices=("apart", "none", "pair"),
-        default=None,
-        help="apart (the default in lockstep): mic_node gets a core of its own, sim_node and "
-        "mic_record share another, mic_record as SCHED_BATCH, so that it runs while the "
-        "bridge polls and never preempts it (measured on 2 cores, dual_arm_box, 5 s: 0.86-0.90x "
-        "vs 0.80-0.84x real time unplaced); none (the default in real time, where it measured "
-        "no better): the kernel places the processes; pair: sim_node and mic_node share one "
-        "core, mic_record gets the others (with --sim-wait sleep; measured slower: 0.47x vs "
-        "0.55x)",
+        choices=PLACEMENTS,
+        default="auto",
+        help="auto (default): controller-apart in lockstep, simulator-apart in real time. "
+        "controller-apart: mic_node gets a core of its own, sim_node and mic_record share "
+        "another; simulator-apart: sim_node gets a core of its own, mic_node and mic_record "
+        "share another; in both mic_record runs as SCHED_BATCH (it never preempts the "
+        "process it shares a core with when it wakes up). Measured on 2 cores, dual_arm_box: "
+        "lockstep 0.86-0.90x vs 0.80-0.84x real time unplaced; real time 4.4-7.6 %% vs "
+        "17.7-21.3 %% late ticks. none: the kernel places the processes; pair: sim_node and "
+        "mic_node share one core, mic_record gets the others (with --sim-wait sleep; "
+        "measured slower: 0.47x vs 0.55x)",
     )
     parser.add_argument(
         "--sim-wait",
@@ -277,8 +279,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "7-17 %% late ticks); sleep: it blocks in its executor",
     )
     args = parser.parse_args(argv)
-    if args.cpu_placement is None:
-        args.cpu_placement = "none" if args.realtime else "apart"
+    if args.cpu_placement == "auto":
+        args.cpu_placement = "simulator-apart" if args.realtime else "controller-apart"
     if args.cpu_placement == "pair" and args.sim_wait == "poll":
         parser.error(
             "--cpu-placement pair puts sim_node and mic_node on one core, where a polling "
@@ -287,6 +289,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     if args.duration is not None and not args.duration > 0:
         parser.error(f"--duration must be > 0, got {args.duration}")
     return args
+
+
+# --cpu-placement's choices (see its help).
+PLACEMENTS = ("auto", "controller-apart", "simulator-apart", "none", "pair")
 
 
 def wait_for_recorder(node: Any, run: Run, deadline: float, scenario: Scenario) -> None:
@@ -399,9 +405,12 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
         if args.cpu_placement == "pair" and len(available) >= 2 and not args.realtime:
             sim_cpus = mic_cpus = {available[0]}
             recorder_cpus = set(available[1:])
-        elif args.cpu_placement == "apart" and len(available) >= 2:
+        elif args.cpu_placement == "controller-apart" and len(available) >= 2:
             sim_cpus = recorder_cpus = {available[0]}
             mic_cpus = set(available[1:])
+        elif args.cpu_placement == "simulator-apart" and len(available) >= 2:
+            sim_cpus = {available[0]}
+            mic_cpus = recorder_cpus = set(available[1:])
         print(
             f"mic_run: {scenario.name} with {law}, {duration:g} s of sim time "
             f"({'real time' if args.realtime else 'lockstep'}), ROS_DOMAIN_ID={domain}, "
@@ -432,7 +441,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"^{topics.SIM_SENSORS}$",
                 ],
                 recorder_cpus,
-                batch=args.cpu_placement == "apart",
+                batch=args.cpu_placement.endswith("-apart"),
             )
             run.start(
                 "sim_node",

@@ -158,9 +158,7 @@ class Run:
     env: dict[str, str]
     children: list[Child] = field(default_factory=list)
 
-    def start(
-        self, name: str, cmd: list[str | Path], cpus: set[int] | None = None, batch: bool = False
-    ) -> Child:
+    def start(self, name: str, cmd: list[str | Path], cpus: set[int] | None = None) -> Child:
         log = self.out_dir / f"{name}.log"
         handle = log.open("wb")
         popen = subprocess.Popen(
@@ -172,16 +170,24 @@ class Run:
             start_new_session=True,  # Ctrl-C on the terminal reaches mic_run only
         )
         # Set before the child's interpreter is up (it starts its threads later, which
-        # inherit both); a machine that refuses either still runs, unplaced.
+        # inherit it); a machine that refuses still runs, unplaced.
         if cpus:
             with contextlib.suppress(OSError):
                 os.sched_setaffinity(popen.pid, cpus)
-        if batch:  # never preempts a running process when it wakes up (sched(7), SCHED_BATCH)
-            with contextlib.suppress(OSError):
-                os.sched_setscheduler(popen.pid, os.SCHED_BATCH, os.sched_param(0))
         child = Child(name, popen, log, handle)
         self.children.append(child)
         return child
+
+    def set_batch(self, name: str) -> None:
+        """Every thread of child ``name`` to SCHED_BATCH (sched(7)): it never preempts a
+        running process when it wakes up (threads it starts later inherit it)."""
+        for child in self.children:
+            if child.name != name:
+                continue
+            with contextlib.suppress(OSError):
+                for tid in os.listdir(f"/proc/{child.popen.pid}/task"):
+                    with contextlib.suppress(OSError):
+                        os.sched_setscheduler(int(tid), os.SCHED_BATCH, os.sched_param(0))
 
     def failed_child(self) -> Child | None:
         return next((c for c in self.children if not c.alive()), None)
@@ -263,8 +269,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="auto (default): controller-apart in lockstep, simulator-apart in real time. "
         "controller-apart: mic_node gets a core of its own, sim_node and mic_record share "
         "another; simulator-apart: sim_node gets a core of its own, mic_node and mic_record "
-        "share another; in both mic_record runs as SCHED_BATCH (it never preempts the "
-        "process it shares a core with when it wakes up). Measured on 2 cores, dual_arm_box: "
+        "share another; in both mic_record runs as SCHED_BATCH once the commands flow (it "
+        "never preempts the process it shares a core with when it wakes up). Measured on 2 cores, dual_arm_box: "
         "lockstep 0.86-0.90x vs 0.80-0.84x real time unplaced; real time 4.4-7.6 %% vs "
         "17.7-21.3 %% late ticks. none: the kernel places the processes; pair: sim_node and "
         "mic_node share one core, mic_record gets the others (with --sim-wait sleep; "
@@ -441,7 +447,6 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"^{topics.SIM_SENSORS}$",
                 ],
                 recorder_cpus,
-                batch=args.cpu_placement.endswith("-apart"),
             )
             run.start(
                 "sim_node",
@@ -491,6 +496,11 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             )
             progress = Progress(duration)
             sim_started = None
+            # The recorder becomes SCHED_BATCH once the commands flow: while it discovers and
+            # subscribes to the nodes' topics it must not wait behind them (in real time the
+            # bridge runs on meanwhile, and a recorder held back past the publishers' queue
+            # depth, 100 ms, loses messages).
+            batch_pending = args.cpu_placement.endswith("-apart")
             while not stop["now"]:
                 rclpy.spin_once(node, timeout_sec=0.1)
                 failed = run.failed_child()
@@ -516,6 +526,9 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                         continue
                 if status.tick > 0 and sim_started is None:
                     sim_started = time.monotonic()
+                if batch_pending and status.commands_accepted > 0:
+                    run.set_batch("mic_record")
+                    batch_pending = False
                 progress.show(
                     status.tick / scenario.physics.control_rate_hz,
                     time.monotonic() - (sim_started or time.monotonic()),

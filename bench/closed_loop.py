@@ -13,6 +13,9 @@
    printed beside it.
 4. Real-time mode: ticks late and tick jitter (from /sim/status), and the resident memory of
    each process at the start and the end of the run.
+5. The levers mic_run pulls by default, each turned off in the same run: the polling bridge
+   (--sim-wait sleep) and the CPU placement (--cpu-placement none) in lockstep, the placement
+   in real time.
 Figures are printed next to their floors and as ratios; nothing is asserted.
 """
 

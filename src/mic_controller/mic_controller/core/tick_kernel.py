@@ -53,7 +53,6 @@ LAW_MIC = 0
 LAW_OIC = 1
 LAW_IMPEDANCE = 2
 
-# Contact wrench F_c_hat: given (estimator mode exact) or Eq. 21 from the acceleration estimate.
 # The kernel's per-arm arguments, one tuple each, last and in this order.
 PER_ARM = (
     "wrench_on_object",
@@ -75,6 +74,7 @@ PER_ARM = (
     "effort_bound",
 )
 
+# Contact wrench F_c_hat: given (estimator mode exact) or Eq. 21 from the acceleration estimate.
 CONTACT_GIVEN = 0
 CONTACT_EQ21 = 1
 

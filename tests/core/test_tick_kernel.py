@@ -244,6 +244,22 @@ def test_edits_between_ticks_reach_the_compiled_tick() -> None:
     assert pair[0].step(next(inputs(pair[0], 1))).any_saturated
 
 
+def test_arms_replaced_by_as_many_with_other_joints_agree_with_the_reference() -> None:
+    """The kernel's output buffer follows the arms: two 7-DOF arms, then two 1-DOF ones."""
+    pair = make_pair(mode="exact")
+    run_both(pair, ticks=2)
+    turned = rotation_from_vector([0.0, 0.0, np.pi])
+    for c in pair:
+        c.arms = [
+            ArmModel(PRISMATIC, "ee", task_axes=[0], base_position=[-0.5, 0.0, 0.0]),
+            ArmModel(
+                PRISMATIC, "ee", task_axes=[0], base_position=[0.5, 0.0, 0.0], base_rotation=turned
+            ),
+        ]
+        c.grasps = [Grasp.create([-0.15, 0.0, 0.0]), Grasp.create([0.15, 0.0, 0.0], turned)]
+    run_both(pair, ticks=3, seed=2)
+
+
 def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
     obj = dataclasses.replace(inp.object, **{k: v for k, v in changes.items() if k != "q"})
     arms = list(inp.arms)

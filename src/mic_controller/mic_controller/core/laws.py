@@ -494,10 +494,11 @@ class CooperativeController:
             return None
         arms, states, grasps = self.arms, inp.arms, self.grasps
         n = len(arms)
+        nvs = [a.nv for a in arms]
         layout = self._layout
-        if layout is None or layout.n != n:
-            tick_kernel.compile_for(n)  # done at construction, unless the arms were replaced
-            layout = self._layout = tick_kernel.Layout([a.nv for a in arms])
+        if layout is None or layout.nvs != nvs:  # the arms were replaced
+            tick_kernel.compile_for(n)  # done at construction, unless their number changed
+            layout = self._layout = tick_kernel.Layout(nvs)
         saturation = self._saturation
         while len(saturation) < n:
             saturation.append(Saturation())
@@ -566,15 +567,17 @@ class CooperativeController:
         if status != tick_kernel.OK:
             estimator.restore(snapshot)
             return None
+        # Views of the buffer, laid out as tick_kernel.Layout says (slices: iterating a
+        # reshaped array costs twice as much).
         a_obj = out[12:18]
         self._accel_commanded_last = a_obj
-        arm_rows = out[tick_kernel.Layout.OBJECT : layout.efforts_at].reshape(4, n, 6)
+        arm_rows = out[tick_kernel.OBJECT : layout.efforts_at].reshape(4, n, 6)
         diagnostics = Diagnostics(
             out[0:6],
             out[6:12],
             a_obj,
             out[18:24],
-            out[24:30],
+            out[24 : tick_kernel.OBJECT],
             arm_rows[0],
             arm_rows[1],
             arm_rows[2],
@@ -616,22 +619,17 @@ def _sample_arrays(mode: EstimatorMode, o: ObjectState, des: RigidMotion) -> boo
     """The arrays the contact estimator in ``mode`` reads before the compiled tick are
     float64 numpy arrays of the right shapes (their values the kernel checks)."""
     if mode is _FD1 or mode is _FD3:
-        v = o.twist
-        return type(v) is np.ndarray and v.dtype is _FLOAT64 and v.shape == (6,)
+        return _is_float64(o.twist, (6,))
     if mode is _DESIRED:
-        a = des.accel
-        return type(a) is np.ndarray and a.dtype is _FLOAT64 and a.shape == (6,)
+        return _is_float64(des.accel, (6,))
     if mode is _FD2:
-        p, R = o.position, o.rotation
-        return (
-            type(p) is np.ndarray
-            and type(R) is np.ndarray
-            and p.dtype is _FLOAT64
-            and R.dtype is _FLOAT64
-            and p.shape == (3,)
-            and R.shape == (3, 3)
-        )
+        return _is_float64(o.position, (3,)) and _is_float64(o.rotation, (3, 3))
     return True
+
+
+def _is_float64(x: object, shape: tuple[int, ...]) -> bool:
+    """``x`` is a float64 numpy array of ``shape``."""
+    return type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == shape
 
 
 def _checked_object(state: ObjectState) -> tuple[FloatArray, FloatArray, FloatArray, bool]:

@@ -8,7 +8,7 @@ is the same arithmetic, in the same order, as one function compiled by numba
 (:meth:`ArmModel.pinocchio_terms`), and falls back to the reference for the tick when the
 kernel says it cannot decide (its status):
 
-- ``BAD_SHAPE``: an array of the wrong shape (the reference names it);
+- ``BAD_SHAPE``: an array of the wrong shape, or an index out of range (the reference names it);
 - ``NONFINITE_INPUT``: a measurement or reference is not finite (the reference names it);
 - ``DAMPING``: an arm's J H^-1 J^T needs the damped inverse (near a singularity), or is not
   positive definite -- the reference's eigen-decomposition path;
@@ -86,6 +86,10 @@ ORTHONORMAL_TOLERANCE = 1e-12
 HALF_TURN_MARGIN = 0.02
 
 
+# The float buffer's object level: e, e', a_obj, F_c_hat, w_req, 6 entries each (see Layout).
+OBJECT = 30
+
+
 class Layout:
     """Where each output lies in the kernel's float buffer, for arms with ``nvs`` joints.
 
@@ -97,15 +101,13 @@ class Layout:
 
     __slots__ = ("efforts", "efforts_at", "joints", "n", "nv_total", "nvs", "raw", "size")
 
-    OBJECT = 30
-
     def __init__(self, nvs: list[int]) -> None:
         self.n = len(nvs)
         self.nvs = list(nvs)
         self.nv_total = sum(nvs)
         ends = np.cumsum([0, *nvs]).tolist()
         self.joints = [slice(a, b) for a, b in itertools.pairwise(ends)]
-        at = self.efforts_at = Layout.OBJECT + 24 * self.n
+        at = self.efforts_at = OBJECT + 24 * self.n
         self.efforts = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
         at += self.nv_total
         self.raw = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
@@ -190,6 +192,10 @@ def _finite(x: np.ndarray) -> bool:
 
 @njit(cache=True)
 def _shapes_fit(  # type: ignore[no-untyped-def]
+    out,
+    mask_out,
+    distribution,
+    squeeze_body,
     position,
     rotation,
     twist,
@@ -204,12 +210,28 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
     rotation_object_to_grasp,
     qs,
     qdots,
+    jacobians,
     joint_index,
+    task_axes,
+    block_means,
     rest_qs,
     effort_bounds,
 ):
-    """Every measurement, reference and per-arm setting has the shape the kernel indexes
-    (numba does not check bounds)."""
+    """Every measurement, reference, per-arm setting and output buffer has the shape the
+    kernel indexes, and every index it takes from them is in range (numba does not check
+    bounds): the arms' settings and buffers may be replaced between ticks."""
+    n = len(qs)
+    nv_total = 0
+    for i in range(n):
+        nv_total += qs[i].shape[0]
+    if not (
+        out.shape[0] == OBJECT + 24 * n + 2 * nv_total
+        and mask_out.shape[0] == nv_total
+        and distribution.shape[0] == 6 * n
+        and distribution.shape[1] == 12 + 6 * n
+        and (squeeze_body.shape[0] == 0 or squeeze_body.shape[0] == 6 * n)
+    ):
+        return False
     if not (
         position.shape[0] == 3
         and des_position.shape[0] == 3
@@ -224,8 +246,8 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
         and accel_estimate.shape[0] == 6
     ):
         return False
-    for i in range(len(qs)):
-        nv = joint_index[i].shape[0]
+    for i in range(n):
+        nv, m = joint_index[i].shape[0], task_axes[i].shape[0]
         R_og = rotation_object_to_grasp[i]
         if not (
             wrenches[i].shape[0] == 6
@@ -236,8 +258,18 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
             and qdots[i].shape[0] == nv
             and rest_qs[i].shape[0] == nv
             and effort_bounds[i].shape[0] == nv
+            and jacobians[i].shape[1] == nv
+            and 0 < m <= 6
+            and block_means[i].shape[0] == m
+            and block_means[i].shape[1] == m
         ):
             return False
+        for k in range(nv):
+            if not 0 <= joint_index[i][k] < nv:
+                return False
+        for k in range(m):
+            if not 0 <= task_axes[i][k] < 6:
+                return False
     return True
 
 
@@ -409,6 +441,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     """
     n = len(qs)
     if not _shapes_fit(
+        out,
+        mask_out,
+        distribution,
+        squeeze_body,
         position,
         rotation,
         twist,
@@ -423,7 +459,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         rotation_object_to_grasp,
         qs,
         qdots,
+        jacobians,
         joint_index,
+        task_axes,
+        block_means,
         rest_qs,
         effort_bounds,
     ):
@@ -501,7 +540,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         for k in range(6):
             w_req[k] += F_w[k] - F_c[k] - F_o[k]
     F_e_req = _rotate_triples(_mv(G_pinv_b, _rotate_triples(w_req, R, True)), R, False)  # Eq. 11
-    F_e_int = out[30 + 6 * n : 30 + 12 * n]
+    F_e_int = out[OBJECT + 6 * n : OBJECT + 12 * n]
     F_e_int[:] = 0.0
     if squeeze_body.shape[0] > 0:  # the squeeze lines turn with the body (Eq. 11):
         # (1 - G# G) D F_int,body = D (1 - G#_b G_b) D^T D F_int,body = D (1 - G#_b G_b) F_int,body
@@ -510,11 +549,11 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
             F_e_req[k] += F_e_int[k]
     out[12:18] = a_obj
     out[18:24] = F_c
-    out[24:30] = w_req
-    out[30 : 30 + 6 * n] = F_e_req
-    ee_error = out[30 + 12 * n : 30 + 18 * n]
-    ee_error_rate = out[30 + 18 * n : 30 + 24 * n]
-    efforts_at = 30 + 24 * n
+    out[24:OBJECT] = w_req
+    out[OBJECT : OBJECT + 6 * n] = F_e_req
+    ee_error = out[OBJECT + 12 * n : OBJECT + 18 * n]
+    ee_error_rate = out[OBJECT + 18 * n : OBJECT + 24 * n]
+    efforts_at = OBJECT + 24 * n
     nv_total = 0
     for i in range(n):
         nv_total += qs[i].shape[0]

@@ -311,7 +311,7 @@ class ArmModel:
             J = J[:, self._index]
             H = data.M[self._index_2d]
             H_inv = H_inv[self._index_2d]
-            h = data.nle[self._index]
+            h = nle[self._index]
         if self._all_axes:
             J_t, jdot_t = J, jdot_qdot
         else:

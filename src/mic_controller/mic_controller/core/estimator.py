@@ -201,13 +201,11 @@ class ContactEstimator:
         estimator's object at ``sample`` when the caller has them already (the control law
         does); computed here otherwise.
         """
-        if self.mode is EstimatorMode.EXACT:
-            if contact_wrench_exact is None:
-                raise ValueError("estimator mode 'exact' needs contact_wrench_exact, got None")
-            self._history.append(sample)
+        if self.mode is _EXACT and contact_wrench_exact is None:
+            raise ValueError("estimator mode 'exact' needs contact_wrench_exact, got None")
+        accel = self.begin(sample, accel_desired, accel_commanded_last)
+        if accel is None:  # mode exact
             return np.array(contact_wrench_exact, dtype=np.float64)
-        accel = self.acceleration_estimate(sample, accel_desired, accel_commanded_last)
-        self.last_acceleration = accel
         terms = (
             self.object.terms(sample.rotation, sample.twist[3:])
             if object_terms is None

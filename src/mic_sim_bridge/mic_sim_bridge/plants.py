@@ -36,6 +36,7 @@ from mic_controller.core.spatial import (
     rotation_vector,
 )
 from mic_controller.scenario import ArmSpec, GraspSpec, ObstacleSpec, Scenario
+from mic_sim_bridge import plant_kernel
 from mic_sim_bridge.actuator import Actuator, ButterworthActuator, DirectActuator
 
 
@@ -54,6 +55,9 @@ def _import_pybullet_quietly() -> Any:
 
 
 pb = _import_pybullet_quietly()
+
+
+_NO_WALL = np.zeros(0)  # plant_kernel.substep_forces: no penalty wall to evaluate
 
 
 class PlantError(ValueError):
@@ -342,6 +346,33 @@ class MultibodyPlant:
             self._constraints.append(self._fix(arm, grasp) if grasp.rigid else None)
         self._last_wrenches = [np.zeros(6) for _ in self._arms]
         self._last_contact = np.zeros(6)
+        # The rows plant_kernel.substep_forces reads and writes (see its docstring).
+        n = len(self._arms)
+        self._obj_row = np.zeros(plant_kernel.OBJECT)
+        self._link_rows = np.zeros((n, plant_kernel.LINK))
+        self._grasp_rows = np.zeros((n, plant_kernel.GRASP))
+        for row, arm, grasp in zip(self._grasp_rows, self._arms, scenario.grasps, strict=True):
+            row[:] = np.concatenate(
+                [
+                    arm.spec.ee_offset_position,
+                    arm.spec.ee_offset_rotation.ravel(),
+                    grasp.position,
+                    grasp.rotation.ravel(),
+                    grasp.stiffness,
+                    grasp.damping,
+                ]
+            )
+        self._compliant = np.array([not g.rigid for g in scenario.grasps])
+        wall = scenario.obstacle
+        self._wall_row = (
+            np.concatenate([wall.position, wall.normal, [wall.stiffness, wall.damping]])
+            if wall is not None and self._wall_body is None
+            else np.zeros(0)
+        )
+        self._forces = np.zeros((n, plant_kernel.FORCES))
+        self._contact = np.zeros(6)
+        self._contact_scratch = np.zeros(6)
+        self.measure()  # compiles (or loads from numba's cache) the kernel: no step waits for it
 
     # -- building
     def _load_arm(self, spec: ArmSpec) -> _Arm:
@@ -477,32 +508,37 @@ class MultibodyPlant:
         lin, ang = pb.getBaseVelocity(self._box, physicsClientId=self._client)
         return np.asarray(pos), _matrix(quat), np.array(lin + ang)
 
-    def _ee_frame(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """Pose and twist of the end-effector (tool) frame, world. Called for every arm at every
-        physics step: the 3-vector algebra is done in floats (a numpy call per 3-vector costs
-        more than the arithmetic)."""
+    def _read_object(self) -> np.ndarray:
+        """The object's row for plant_kernel (position, quaternion, twist), read from PyBullet."""
+        pos, quat = pb.getBasePositionAndOrientation(self._box, physicsClientId=self._client)
+        lin, ang = pb.getBaseVelocity(self._box, physicsClientId=self._client)
+        self._obj_row[:] = pos + quat + lin + ang
+        return self._obj_row
+
+    def _read_link(self, i: int) -> None:
+        """Arm ``i``'s end-effector link row for plant_kernel, read from PyBullet."""
+        arm = self._arms[i]
         state = pb.getLinkState(
             arm.body, arm.ee_link, computeLinkVelocity=1, physicsClientId=self._client
         )
-        R_link = _matrix(state[5])
-        position = R_link.dot(arm.spec.ee_offset_position)
-        position += state[4]
-        # getLinkState's velocity is of the link's centre of mass (state[0]): move it to the
-        # tool point, v + w x (p - c).
-        (p0, p1, p2), (c0, c1, c2) = position.tolist(), state[0]
-        (v0, v1, v2), (w0, w1, w2) = state[6], state[7]
-        d0, d1, d2 = p0 - c0, p1 - c1, p2 - c2
-        twist = np.array(
-            [
-                v0 + (w1 * d2 - w2 * d1),
-                v1 + (w2 * d0 - w0 * d2),
-                v2 + (w0 * d1 - w1 * d0),
-                w0,
-                w1,
-                w2,
-            ]
+        self._link_rows[i] = state[4] + state[5] + state[0] + state[6] + state[7]
+
+    def _ee_frame(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose and twist of the end-effector (tool) frame, world (plant_kernel.tool_frame)."""
+        state = pb.getLinkState(
+            arm.body, arm.ee_link, computeLinkVelocity=1, physicsClientId=self._client
         )
-        return position, R_link.dot(arm.spec.ee_offset_rotation), twist
+        link = np.array(state[4] + state[5] + state[0] + state[6] + state[7], dtype=np.float64)
+        position, rotation, twist = np.empty(3), np.empty((3, 3)), np.empty(6)
+        plant_kernel.tool_frame(
+            link,
+            np.ascontiguousarray(arm.spec.ee_offset_position, dtype=np.float64),
+            np.ascontiguousarray(arm.spec.ee_offset_rotation, dtype=np.float64),
+            position,
+            rotation,
+            twist,
+        )
+        return position, rotation, twist
 
     def _joint_state(self, arm: _Arm) -> tuple[np.ndarray, np.ndarray]:
         states = pb.getJointStates(arm.body, arm.joints, physicsClientId=self._client)
@@ -516,49 +552,34 @@ class MultibodyPlant:
         ee: tuple[np.ndarray, np.ndarray, np.ndarray],
     ) -> np.ndarray:
         """The 6-DOF spring-damper wrench the end-effector (pose and twist ``ee``) applies on the
-        object at the grasp point; stiffness and damping act along the grasp frame's axes."""
-        obj_pos, obj_rot, obj_twist = obj
-        ee_pos, ee_rot, ee_twist = ee
-        r = obj_rot.dot(grasp.position)
-        g_rot = obj_rot.dot(grasp.rotation)
-        # World-frame errors of the end-effector frame against the grasp frame, one per row:
-        # displacement, rotation vector, velocity (of the grasp point: v + w x r), angular rate.
-        errors = np.empty((4, 3))
-        errors[0] = ee_pos - obj_pos - r
-        errors[1] = rotation_vector(ee_rot.dot(g_rot.T))
-        errors[2:] = (ee_twist - obj_twist).reshape(2, 3)
-        (r0, r1, r2), (w0, w1, w2) = r.tolist(), obj_twist[3:].tolist()
-        errors[2, 0] -= w1 * r2 - w2 * r1
-        errors[2, 1] -= w2 * r0 - w0 * r2
-        errors[2, 2] -= w0 * r1 - w1 * r0
-        # In grasp-frame coordinates (row-wise g_rot^T e), scaled per axis, back to world.
-        local = errors.dot(g_rot)
-        w = grasp.stiffness.reshape(2, 3) * local[:2] + grasp.damping.reshape(2, 3) * local[2:]
-        return w.dot(g_rot.T).ravel()
+        object at the grasp point (plant_kernel.grasp_wrench)."""
+        out = np.empty(6)
+        p, R, v, ee_p, ee_R, ee_v = (np.ascontiguousarray(a, dtype=np.float64) for a in (*obj, *ee))
+        plant_kernel.grasp_wrench(
+            p,
+            R,
+            v,
+            ee_p,
+            ee_R,
+            ee_v,
+            np.ascontiguousarray(grasp.position, dtype=np.float64),
+            np.ascontiguousarray(grasp.rotation, dtype=np.float64),
+            np.ascontiguousarray(grasp.stiffness, dtype=np.float64),
+            np.ascontiguousarray(grasp.damping, dtype=np.float64),
+            out,
+        )
+        return out
 
     def _penalty_contact(self, obj: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
-        """Wall penalty on the box's eight corners, as a wrench on the object at its COM."""
-        wall = self.scenario.obstacle
-        wrench = np.zeros(6)
-        if wall is None:
-            return wrench
-        obj_pos, obj_rot, obj_twist = obj
-        r = self._corners @ obj_rot.T  # (8, 3) corners from the COM, world
-        depth = (wall.position - obj_pos - r) @ wall.normal
-        touching = depth > 0.0
-        if not touching.any():
-            return wrench
-        r = r[touching]
-        n, w = wall.normal, obj_twist[3:]
-        # Penetration rate of each corner: -(v + w x r_i) . n = -v . n - r_i . (n x w).
-        rate = -(obj_twist[:3] @ n) - r @ cross(n, w)
-        # A face touching is four corners: each carries a quarter of the wall's stiffness.
-        magnitude = np.maximum(0.0, 0.25 * (wall.stiffness * depth[touching] + wall.damping * rate))
-        # Every corner force is magnitude_i n: the sum is (sum m_i) n, the moment
-        # sum r_i x m_i n = (sum m_i r_i) x n.
-        wrench[:3] = magnitude.sum() * n
-        wrench[3:] = cross(magnitude @ r, n)
-        return wrench
+        """Wall penalty on the box's eight corners, as a wrench on the object at its COM
+        (plant_kernel.penalty_wrench); zeros without a penalty wall."""
+        out = np.zeros(6)
+        if self._wall_row.size:
+            position, rotation, twist = (np.ascontiguousarray(a, dtype=np.float64) for a in obj)
+            plant_kernel.penalty_wrench(
+                position, rotation, twist, self._corners, self._wall_row, out
+            )
+        return out
 
     def _bullet_contact(self, obj_pos: np.ndarray) -> np.ndarray:
         wrench = np.zeros(6)
@@ -574,14 +595,16 @@ class MultibodyPlant:
     def step(self, commands: list[np.ndarray], hold: tuple[str, float] | None = None) -> None:
         """One control period. ``hold`` = (mode, damping): the watchdog's hold efforts instead of
         ``commands``, recomputed every physics step (a joint damper is only stable on the light
-        wrist joints if it acts at the physics rate)."""
-        client = self._client
+        wrist joints if it acts at the physics rate). Each physics step: the actuators, the
+        grasp springs and the wall (plant_kernel.substep_forces), then Bullet's step."""
+        client, box, world = self._client, self._box, pb.WORLD_FRAME
         contact_sum = np.zeros(6)
-        substeps = self.scenario.physics.substeps
-        for _ in range(substeps):
-            obj = self._object_state()
+        compliant = [i for i, c in enumerate(self._compliant) if c]
+        penalty = self._wall_row.size > 0
+        for _ in range(self.scenario.physics.substeps):
+            obj = self._read_object()
             targets = self.hold_efforts(*hold) if hold is not None else commands
-            for i, (arm, grasp) in enumerate(zip(self._arms, self.scenario.grasps, strict=True)):
+            for i, arm in enumerate(self._arms):
                 arm.applied = arm.actuator.step(np.asarray(targets[i], dtype=np.float64))
                 pb.setJointMotorControlArray(
                     arm.body,
@@ -590,60 +613,54 @@ class MultibodyPlant:
                     forces=arm.applied.tolist(),
                     physicsClientId=client,
                 )
-                if grasp.rigid:
-                    continue
-                ee = self._ee_frame(arm)
-                wrench = self._grasp_wrench(grasp, obj, ee)
-                g_pos = obj[0] + obj[1] @ grasp.position
-                pb.applyExternalForce(
-                    self._box,
-                    -1,
-                    wrench[:3].tolist(),
-                    g_pos.tolist(),
-                    pb.WORLD_FRAME,
-                    physicsClientId=client,
-                )
-                pb.applyExternalTorque(
-                    self._box, -1, wrench[3:].tolist(), pb.WORLD_FRAME, physicsClientId=client
-                )
-                pb.applyExternalForce(
-                    arm.body,
-                    arm.ee_link,
-                    (-wrench[:3]).tolist(),
-                    ee[0].tolist(),
-                    pb.WORLD_FRAME,
-                    physicsClientId=client,
-                )
-                pb.applyExternalTorque(
-                    arm.body,
-                    arm.ee_link,
-                    (-wrench[3:]).tolist(),
-                    pb.WORLD_FRAME,
-                    physicsClientId=client,
-                )
-            if self._wall_body is None:
-                contact = self._penalty_contact(obj)
+            for i in compliant:
+                self._read_link(i)
+            plant_kernel.substep_forces(
+                obj,
+                self._link_rows,
+                self._grasp_rows,
+                self._compliant,
+                self._corners,
+                self._wall_row,
+                self._forces,
+                self._contact,
+            )
+            rows = self._forces.tolist()
+            for i in compliant:
+                # On the object at the grasp point; the opposite on the arm, at the tool point.
+                f, body, link = rows[i], self._arms[i].body, self._arms[i].ee_link
+                pb.applyExternalForce(box, -1, f[0:3], f[6:9], world, physicsClientId=client)
+                pb.applyExternalTorque(box, -1, f[3:6], world, physicsClientId=client)
+                pb.applyExternalForce(body, link, f[12:15], f[9:12], world, physicsClientId=client)
+                pb.applyExternalTorque(body, link, f[15:18], world, physicsClientId=client)
+            if penalty:
+                contact = self._contact
                 if contact.any():
-                    pb.applyExternalForce(
-                        self._box,
-                        -1,
-                        contact[:3].tolist(),
-                        obj[0].tolist(),
-                        pb.WORLD_FRAME,
-                        physicsClientId=client,
-                    )
-                    pb.applyExternalTorque(
-                        self._box, -1, contact[3:].tolist(), pb.WORLD_FRAME, physicsClientId=client
-                    )
+                    c, at = contact.tolist(), obj[0:3].tolist()
+                    pb.applyExternalForce(box, -1, c[0:3], at, world, physicsClientId=client)
+                    pb.applyExternalTorque(box, -1, c[3:6], world, physicsClientId=client)
                 contact_sum += contact
             pb.stepSimulation(physicsClientId=client)
             if self._wall_body is not None:
                 contact_sum += self._bullet_contact(self._object_state()[0])
-        self._last_contact = contact_sum / substeps
+        self._last_contact = contact_sum / self.scenario.physics.substeps
         self.time += self.scenario.physics.control_period_s
 
     def measure(self) -> Measurement:
-        obj = self._object_state()
+        obj = self._read_object()
+        for i in range(len(self._arms)):
+            if self._compliant[i]:
+                self._read_link(i)
+        plant_kernel.substep_forces(
+            obj,
+            self._link_rows,
+            self._grasp_rows,
+            self._compliant,
+            self._corners,
+            _NO_WALL,
+            self._forces,
+            self._contact_scratch,
+        )
         arms = []
         for i, (arm, grasp) in enumerate(zip(self._arms, self.scenario.grasps, strict=True)):
             q, qdot = self._joint_state(arm)
@@ -651,9 +668,13 @@ class MultibodyPlant:
                 state = pb.getConstraintState(self._constraints[i], physicsClientId=self._client)
                 wrench = -np.asarray(state, dtype=np.float64)  # reported on the parent (the arm)
             else:
-                wrench = self._grasp_wrench(grasp, obj, self._ee_frame(arm))
+                wrench = self._forces[i, :6].copy()
             arms.append(ArmMeasurement(q, qdot, arm.applied.copy(), wrench))
-        return Measurement(arms, obj[0], obj[1], obj[2], self._last_contact.copy())
+        rotation = np.empty((3, 3))
+        plant_kernel.quaternion_matrix(obj[3:7], rotation)
+        return Measurement(
+            arms, obj[0:3].copy(), rotation, obj[7:13].copy(), self._last_contact.copy()
+        )
 
     def hold_efforts(self, mode: str, damping: float) -> list[np.ndarray]:
         """The watchdog's hold: ``damping`` (tau = -d q') or ``gravity`` (tau = g(q) plus each

@@ -14,7 +14,8 @@
 4. Real-time mode: ticks late and tick jitter (from /sim/status), and the resident memory of
    each process at the start and the end of the run.
 5. The levers mic_run pulls by default, each turned off in the same run: the polling bridge
-   (--sim-wait sleep) and the CPU placement (--cpu-placement none) in lockstep, the placement
+   (--sim-wait sleep), the CPU placement (--cpu-placement none, and the other placement,
+   controller-apart) and /clock every 10 ticks (--clock-every 1) in lockstep, the placement
    in real time.
 Figures are printed next to their floors and as ratios; nothing is asserted.
 """
@@ -168,6 +169,12 @@ def sim_report(out: Path) -> dict[str, Any]:
 LEVERS = (
     ("sleep", ("--sim-wait", "sleep"), "the bridge blocking (--sim-wait sleep)"),
     ("unplaced", ("--cpu-placement", "none"), "the processes unplaced (--cpu-placement none)"),
+    (
+        "controller_apart",
+        ("--cpu-placement", "controller-apart"),
+        "mic_node apart instead of sim_node (--cpu-placement controller-apart)",
+    ),
+    ("clock", ("--clock-every", "1"), "/clock every tick (--clock-every 1)"),
 )
 UNPLACED = ("--cpu-placement", "none")
 

@@ -97,7 +97,7 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
-        for lever in ("sleep", "unplaced"):
+        for lever in ("sleep", "unplaced", "controller_apart", "clock"):
             b = loop.get(f"loop_{scenario}_{lever}", {})
             if b.get("rtf") and s.get("rtf"):
                 lines.append(

@@ -407,3 +407,29 @@ def test_mic_run_refuses_an_unusable_out_path_with_one_line_and_status_2(
     assert cause in err, err
     assert blocker.read_text() == "keep me"
     assert run.stdout() == "", "nothing was started"
+
+
+@pytest.mark.parametrize(
+    ("args", "cause"),
+    [
+        (["--clock-every", "0"], "--clock-every must be >= 1, got 0"),
+        (
+            ["--realtime", "--clock-every", "10"],
+            "--clock-every must be 1 with --realtime: mic_node's timer runs on /clock",
+        ),
+    ],
+)
+def test_mic_run_refuses_a_clock_period_its_controller_cannot_run_on(
+    procs: Processes, tmp_path: Path, args: list[str], cause: str
+) -> None:
+    """``--clock-every``: /clock every N ticks. In real time mic_node ticks on a timer that runs
+    on /clock, so only 1 will do there; below 1 is no period.
+
+    Expected: mic_run starts nothing and exits with argparse's usage error (status 2) naming
+    the option, without a traceback."""
+    out = tmp_path / "runs"
+    run = procs.start([MIC_RUN, "--scenario", "paper_1dof", "--out", out, *args], name="mic_run")
+    assert run.wait(timeout=60) == 2, run.output()
+    assert cause in run.stderr(), run.output()
+    assert "Traceback" not in run.output()
+    assert not out.exists(), "nothing was started"

@@ -266,15 +266,15 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--cpu-placement",
         choices=PLACEMENTS,
         default="auto",
-        help="auto (default): controller-apart in lockstep, simulator-apart in real time. "
-        "controller-apart: mic_node gets a core of its own, sim_node and mic_record share "
-        "another; simulator-apart: sim_node gets a core of its own, mic_node and mic_record "
-        "share another; in both mic_record runs as SCHED_BATCH once the commands flow (it "
-        "never preempts the process it shares a core with when it wakes up). Measured on 2 cores, dual_arm_box: "
-        "lockstep 0.86-0.90x vs 0.80-0.84x real time unplaced; real time 4.4-7.6 %% vs "
-        "17.7-21.3 %% late ticks. none: the kernel places the processes; pair: sim_node and "
-        "mic_node share one core, mic_record gets the others (with --sim-wait sleep; "
-        "measured slower: 0.47x vs 0.55x)",
+        help="auto (default): simulator-apart. simulator-apart: sim_node gets a core of its "
+        "own, mic_node and mic_record share another; controller-apart: mic_node gets a core "
+        "of its own, sim_node and mic_record share another; in both mic_record runs as "
+        "SCHED_BATCH once the commands flow (it never preempts the process it shares a core "
+        "with when it wakes up). Measured on 2 cores, dual_arm_box, lockstep: "
+        "simulator-apart 0.85-0.92x, controller-apart 0.76-0.81x, unplaced 0.77-0.85x real "
+        "time; real time: 4.4-7.6 %% vs 17.7-21.3 %% late ticks unplaced. none: the kernel "
+        "places the processes; pair: sim_node and mic_node share one core, mic_record gets "
+        "the others (with --sim-wait sleep; measured slower: 0.59x)",
     )
     parser.add_argument(
         "--sim-wait",
@@ -284,9 +284,26 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "measured on 2 cores, dual_arm_box: lockstep ~10 %% faster, real time 38-49 %% -> "
         "7-17 %% late ticks); sleep: it blocks in its executor",
     )
+    parser.add_argument(
+        "--clock-every",
+        type=int,
+        default=None,
+        metavar="N",
+        help="the bridge publishes /clock every N ticks (default: 10 in lockstep, where the "
+        "controller ticks on the sensor stamps and needs no /clock; 1 in real time, where "
+        "its timer runs on /clock). Measured on 2 cores, dual_arm_box, lockstep: 10 gives "
+        "0.97-1.00x real time and a 0.62-0.65 ms median sensor-to-command time where 1 "
+        "gives 0.95-0.96x and 0.72-0.73 ms",
+    )
     args = parser.parse_args(argv)
+    if args.clock_every is None:
+        args.clock_every = 1 if args.realtime else LOCKSTEP_CLOCK_EVERY
+    if args.clock_every < 1:
+        parser.error(f"--clock-every must be >= 1, got {args.clock_every}")
+    if args.realtime and args.clock_every != 1:
+        parser.error("--clock-every must be 1 with --realtime: mic_node's timer runs on /clock")
     if args.cpu_placement == "auto":
-        args.cpu_placement = "simulator-apart" if args.realtime else "controller-apart"
+        args.cpu_placement = "simulator-apart"
     if args.cpu_placement == "pair" and args.sim_wait == "poll":
         parser.error(
             "--cpu-placement pair puts sim_node and mic_node on one core, where a polling "
@@ -297,6 +314,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     return args
 
 
+# Lockstep: /clock every this many ticks (see --clock-every).
+LOCKSTEP_CLOCK_EVERY = 10
 # --cpu-placement's choices (see its help).
 PLACEMENTS = ("auto", "controller-apart", "simulator-apart", "none", "pair")
 
@@ -467,6 +486,8 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     "start_after_subscriber:=mic_record",
                     "-p",
                     f"timing_report:={out_dir / 'sim_timing.json'}",
+                    "-p",
+                    f"clock_period_ticks:={args.clock_every}",
                 ],
                 sim_cpus,
             )

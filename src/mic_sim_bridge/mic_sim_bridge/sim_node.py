@@ -11,9 +11,11 @@ Topics (see mic_controller.topics for the full contract):
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
 
-QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and a
-slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile durability. /clock is reliable too, which rclpy's
-best-effort /clock subscription accepts.
+QoS: every topic is reliable (lockstep must lose nothing) and volatile, keep-last with a depth
+of 1000 on what the bridge publishes (a slow subscriber such as the recorder gets a second of
+history at 1 kHz to catch up from; at 100 ms a 60 s real-time run lost 164 ticks once) and
+100 on the commands it takes. /clock is reliable too, which rclpy's best-effort /clock
+subscription accepts.
 
 Modes:
   lockstep  After publishing tick k's sensors the bridge waits for the commands that answer
@@ -71,7 +73,8 @@ from mic_sim_bridge.plants import Measurement, PlantError, make_plant
 from mic_sim_bridge.sensors import SensorNoise
 from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # the command subscriptions
+PUBLISHED_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # see the docstring
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
 START_PATIENCE_S = 5.0  # real time, start_after_subscriber: warn once after waiting this long
 # wait:=poll: how often the executor is spun for what is not a command (status, parameters).
@@ -196,16 +199,18 @@ class SimNode(Node):
         self.commands = CommandBook.create(arms)
         self.joint_names = [n for _, names, _ in arms for n in names]
 
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, QOS)
-        self.pub_sensors = self.create_publisher(SimSensors, topics.SIM_SENSORS, QOS)
-        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, QOS)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, PUBLISHED_QOS)
+        self.pub_sensors = self.create_publisher(SimSensors, topics.SIM_SENSORS, PUBLISHED_QOS)
+        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, PUBLISHED_QOS)
         self.pub_wrench = [
-            self.create_publisher(WrenchStamped, topics.ft_wrench(a.name), QOS)
+            self.create_publisher(WrenchStamped, topics.ft_wrench(a.name), PUBLISHED_QOS)
             for a in self.scenario.arms
         ]
-        self.pub_odom = self.create_publisher(Odometry, topics.OBJECT_ODOM, QOS)
-        self.pub_contact = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, QOS)
-        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, QOS)
+        self.pub_odom = self.create_publisher(Odometry, topics.OBJECT_ODOM, PUBLISHED_QOS)
+        self.pub_contact = self.create_publisher(
+            WrenchStamped, topics.CONTACT_WRENCH, PUBLISHED_QOS
+        )
+        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, PUBLISHED_QOS)
         # The command subscriptions, which wait:=poll takes from directly (see take_commands).
         self._command_subscriptions: list[Subscription] = [
             self.create_subscription(
@@ -241,7 +246,9 @@ class SimNode(Node):
             self.pub_odom,
             self.pub_contact,
         ]
-        self._sensor_bytes: list[bytes] = []
+        self._bundle_bytes = b""
+        self._sensor_bytes: list[bytes] = []  # /clock and the separate topics
+        self._separate_pending: Measurement | None = None  # their values, not yet written
         self._command_names: list[str] = []  # of the last good command
         self._stamped_seen = False
         self._published_wall = 0.0
@@ -387,17 +394,20 @@ class SimNode(Node):
         """Publish this tick's sensors. A re-publication of the same tick (lockstep, before the
         first command) sends the very same bytes: the noise is drawn once per tick."""
         if self._sensor_tick != self.tick:
-            self._sensor_bytes = self._sensors.fill(
-                self.now_ns(), self.noise.apply(self.plant.measure())
-            )
+            measurement = self.noise.apply(self.plant.measure())
+            self._bundle_bytes = self._sensors.fill(self.now_ns(), measurement)
+            self._separate_pending = measurement
             self._sensor_tick = self.tick
         # /sim/sensors first: a lockstep controller waits for it alone, and the separate
-        # topics go out while it computes.
-        bundle, clock, *separate = self._sensor_bytes
+        # topics are written and go out while it computes.
         slot = self.tick % SENT_TICKS
         if self._sent_tick[slot] != self.tick:  # a re-sent tick counts from its first sending
             self._sent_tick[slot], self._sent_at[slot] = self.tick, time.perf_counter()
-        self.pub_sensors.publish(bundle)
+        self.pub_sensors.publish(self._bundle_bytes)
+        if self._separate_pending is not None:
+            self._sensor_bytes = self._sensors.fill_separate(self.now_ns(), self._separate_pending)
+            self._separate_pending = None
+        clock, *separate = self._sensor_bytes
         if self.tick % self.clock_period == 0:
             self.pub_clock.publish(clock)
         for publisher, data in zip(self._sensor_publishers[1:], separate, strict=True):
@@ -499,6 +509,9 @@ class SensorImages:
 
     def __init__(self, joint_names: list[str], arm_names: list[str]) -> None:
         n, arms = len(joint_names), len(arm_names)
+        # The object's quaternion and body-frame twist of the tick fill() wrote.
+        self._quaternion = np.array([0.0, 0.0, 0.0, 1.0])
+        self._body_twist = np.zeros(6)
         self.clock = WireImage(Clock())
         js = JointState(name=joint_names, position=[0.0] * n, velocity=[0.0] * n, effort=[0.0] * n)
         world = Header(frame_id=topics.WORLD_FRAME)
@@ -535,30 +548,38 @@ class SensorImages:
             ),
         ]
 
-    def fill(self, stamp_ns: int, m: Measurement) -> list[bytes]:
-        """Write measurement ``m`` at sim time ``stamp_ns``; the messages' bytes."""
-        self._clock.set_ns(stamp_ns)
-        quaternion = quaternion_from_rotation(m.object_rotation)
+    def fill(self, stamp_ns: int, m: Measurement) -> bytes:
+        """Write measurement ``m`` at sim time ``stamp_ns`` into /sim/sensors; its bytes. The
+        other messages follow with :meth:`fill_separate` (after /sim/sensors went out)."""
+        self._quaternion = quaternion_from_rotation(m.object_rotation)
         # ROS: the twist is in child_frame_id, the object's body frame.
-        body_twist = np.concatenate(
-            [m.object_rotation.T @ m.object_twist[:3], m.object_rotation.T @ m.object_twist[3:]]
-        )
-        for v in self._views:
-            for stamp in v.stamps:
-                stamp.set_ns(stamp_ns)
-            offset = 0
-            for arm, wrench in zip(m.arms, v.wrenches, strict=True):
-                k = len(arm.q)
-                v.q[offset : offset + k] = arm.q
-                v.qdot[offset : offset + k] = arm.qdot
-                v.effort[offset : offset + k] = arm.effort
-                offset += k
-                wrench[:] = arm.wrench_on_object
-            v.pose[:3] = m.object_position
-            v.pose[3:] = quaternion
-            v.twist[:] = body_twist
-            v.contact[:] = m.contact_wrench
-        return [im.tobytes() for im in self.images]
+        R_T = m.object_rotation.T
+        self._body_twist = np.concatenate([R_T @ m.object_twist[:3], R_T @ m.object_twist[3:]])
+        self._write(self._views[1], stamp_ns, m)
+        return self.bundle.tobytes()
+
+    def fill_separate(self, stamp_ns: int, m: Measurement) -> list[bytes]:
+        """The same measurement into /clock and the separate topics (after :meth:`fill`); their
+        bytes, in ``images`` order."""
+        self._clock.set_ns(stamp_ns)
+        self._write(self._views[0], stamp_ns, m)
+        return [im.tobytes() for im in self.images[1:]]
+
+    def _write(self, v: _SensorViews, stamp_ns: int, m: Measurement) -> None:
+        for stamp in v.stamps:
+            stamp.set_ns(stamp_ns)
+        offset = 0
+        for arm, wrench in zip(m.arms, v.wrenches, strict=True):
+            k = len(arm.q)
+            v.q[offset : offset + k] = arm.q
+            v.qdot[offset : offset + k] = arm.qdot
+            v.effort[offset : offset + k] = arm.effort
+            offset += k
+            wrench[:] = arm.wrench_on_object
+        v.pose[:3] = m.object_position
+        v.pose[3:] = self._quaternion
+        v.twist[:] = self._body_twist
+        v.contact[:] = m.contact_wrench
 
 
 def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:

@@ -70,9 +70,6 @@ from mic_controller.wire import WireImage, raw_input_callback
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
-# Its outputs keep a second of history at 1 kHz for a subscriber that falls behind (the
-# recorder, on a shared core), as sim_node's do.
-PUBLISHED_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 # /sim/sensors: only the newest tick. In lockstep there is never more than one in flight; in
 # real time a controller that falls behind skips to the newest instead of working through a
 # queue of old ones.
@@ -300,11 +297,11 @@ class MicNode(Node):
                 self._subscribe_raw(topic, WrenchStamped, on_message, on_image)
         self.create_subscription(ObjectReference, topics.OBJECT_REFERENCE, self._on_reference, QOS)
         self.pub_arm = [
-            self.create_publisher(Float64MultiArray, topics.effort_commands(a), PUBLISHED_QOS)
+            self.create_publisher(Float64MultiArray, topics.effort_commands(a), QOS)
             for a in self.arm_names
         ]
-        self.pub_cmd = self.create_publisher(EffortCommand, topics.EFFORT_COMMAND, PUBLISHED_QOS)
-        self.pub_state = self.create_publisher(MicState, topics.MIC_STATE, PUBLISHED_QOS)
+        self.pub_cmd = self.create_publisher(EffortCommand, topics.EFFORT_COMMAND, QOS)
+        self.pub_state = self.create_publisher(MicState, topics.MIC_STATE, QOS)
         self._desired: RigidMotion | None = None
         self._arm_images = [
             WireImage(Float64MultiArray(data=[0.0] * len(j))) for j in self.arm_joints

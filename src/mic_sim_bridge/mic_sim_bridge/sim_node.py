@@ -11,11 +11,11 @@ Topics (see mic_controller.topics for the full contract):
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
 
-QoS: every topic is reliable (lockstep must lose nothing) and volatile, keep-last with a depth
-of 1000 on what the bridge publishes (a slow subscriber such as the recorder gets a second of
-history at 1 kHz to catch up from; at 100 ms a 60 s real-time run lost 164 ticks once) and
-100 on the commands it takes. /clock is reliable too, which rclpy's best-effort /clock
-subscription accepts.
+QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and a
+slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile
+durability. (A depth of 1000 on what the bridge publishes cost 11-14 MB of resident memory in
+each of sim_node and mic_record, and real time went 3.5-5.1 -> 8.7-11.1 % late ticks in 60 s
+runs.) /clock is reliable too, which rclpy's best-effort /clock subscription accepts.
 
 Modes:
   lockstep  After publishing tick k's sensors the bridge waits for the commands that answer
@@ -73,8 +73,7 @@ from mic_sim_bridge.plants import Measurement, PlantError, make_plant
 from mic_sim_bridge.sensors import SensorNoise
 from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
-QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)  # the command subscriptions
-PUBLISHED_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)  # see the docstring
+QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
 START_PATIENCE_S = 5.0  # real time, start_after_subscriber: warn once after waiting this long
 # wait:=poll: how often the executor is spun for what is not a command (status, parameters).
@@ -199,18 +198,16 @@ class SimNode(Node):
         self.commands = CommandBook.create(arms)
         self.joint_names = [n for _, names, _ in arms for n in names]
 
-        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, PUBLISHED_QOS)
-        self.pub_sensors = self.create_publisher(SimSensors, topics.SIM_SENSORS, PUBLISHED_QOS)
-        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, PUBLISHED_QOS)
+        self.pub_clock = self.create_publisher(Clock, topics.CLOCK, QOS)
+        self.pub_sensors = self.create_publisher(SimSensors, topics.SIM_SENSORS, QOS)
+        self.pub_joints = self.create_publisher(JointState, topics.JOINT_STATES, QOS)
         self.pub_wrench = [
-            self.create_publisher(WrenchStamped, topics.ft_wrench(a.name), PUBLISHED_QOS)
+            self.create_publisher(WrenchStamped, topics.ft_wrench(a.name), QOS)
             for a in self.scenario.arms
         ]
-        self.pub_odom = self.create_publisher(Odometry, topics.OBJECT_ODOM, PUBLISHED_QOS)
-        self.pub_contact = self.create_publisher(
-            WrenchStamped, topics.CONTACT_WRENCH, PUBLISHED_QOS
-        )
-        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, PUBLISHED_QOS)
+        self.pub_odom = self.create_publisher(Odometry, topics.OBJECT_ODOM, QOS)
+        self.pub_contact = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, QOS)
+        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, QOS)
         # The command subscriptions, which wait:=poll takes from directly (see take_commands).
         self._command_subscriptions: list[Subscription] = [
             self.create_subscription(

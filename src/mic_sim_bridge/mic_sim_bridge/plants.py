@@ -602,7 +602,6 @@ class MultibodyPlant:
         compliant = [i for i, c in enumerate(self._compliant) if c]
         penalty = self._wall_row.size > 0
         for _ in range(self.scenario.physics.substeps):
-            obj = self._read_object()
             targets = self.hold_efforts(*hold) if hold is not None else commands
             for i, arm in enumerate(self._arms):
                 arm.applied = arm.actuator.step(np.asarray(targets[i], dtype=np.float64))
@@ -613,18 +612,7 @@ class MultibodyPlant:
                     forces=arm.applied.tolist(),
                     physicsClientId=client,
                 )
-            for i in compliant:
-                self._read_link(i)
-            plant_kernel.substep_forces(
-                obj,
-                self._link_rows,
-                self._grasp_rows,
-                self._compliant,
-                self._corners,
-                self._wall_row,
-                self._forces,
-                self._contact,
-            )
+            obj = self._spring_forces(self._wall_row, self._contact)
             rows = self._forces.tolist()
             for i in compliant:
                 # On the object at the grasp point; the opposite on the arm, at the tool point.
@@ -646,10 +634,13 @@ class MultibodyPlant:
         self._last_contact = contact_sum / self.scenario.physics.substeps
         self.time += self.scenario.physics.control_period_s
 
-    def measure(self) -> Measurement:
+    def _spring_forces(self, wall: np.ndarray, contact: np.ndarray) -> np.ndarray:
+        """Read the object and each compliant arm's link from PyBullet and evaluate
+        plant_kernel.substep_forces into ``self._forces`` (and the penalty of ``wall`` into
+        ``contact``); the object's row."""
         obj = self._read_object()
-        for i in range(len(self._arms)):
-            if self._compliant[i]:
+        for i, compliant in enumerate(self._compliant):
+            if compliant:
                 self._read_link(i)
         plant_kernel.substep_forces(
             obj,
@@ -657,10 +648,14 @@ class MultibodyPlant:
             self._grasp_rows,
             self._compliant,
             self._corners,
-            _NO_WALL,
+            wall,
             self._forces,
-            self._contact_scratch,
+            contact,
         )
+        return obj
+
+    def measure(self) -> Measurement:
+        obj = self._spring_forces(_NO_WALL, self._contact_scratch)
         arms = []
         for i, (arm, grasp) in enumerate(zip(self._arms, self.scenario.grasps, strict=True)):
             q, qdot = self._joint_state(arm)

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
 
+from mic_sim_bridge import plant_kernel
 from mic_sim_bridge.plants import MultibodyPlant
 
 
@@ -50,7 +51,10 @@ def test_the_penalty_wrench_is_the_sum_over_the_touching_corners(plant: Multibod
         position = position + rng.normal(0.0, 0.01, 3)
         twist = rng.normal(0.0, 0.5, 6)
         expected = per_corner_sum(plant, position, rotation, twist)
-        got = plant._penalty_contact((position, rotation, twist))
+        got = np.zeros(6)  # plant_kernel.penalty_wrench, which the plant's physics step evaluates
+        plant_kernel.penalty_wrench(
+            position, np.ascontiguousarray(rotation), twist, plant._corners, plant._wall_row, got
+        )
         np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-9)
         touched += bool(np.any(expected))
     assert 50 < touched < 200  # both sides of the wall were tried

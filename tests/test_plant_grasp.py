@@ -12,6 +12,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 from mic_controller.scenario import GraspSpec
+from mic_sim_bridge import plant_kernel
 from mic_sim_bridge.plants import MultibodyPlant
 
 
@@ -41,6 +42,21 @@ def reference_wrench(
     return np.concatenate([g_R @ w[:3], g_R @ w[3:]])
 
 
+def kernel_wrench(
+    grasp: GraspSpec,
+    obj: tuple[np.ndarray, np.ndarray, np.ndarray],
+    ee: tuple[np.ndarray, np.ndarray, np.ndarray],
+) -> np.ndarray:
+    """plant_kernel.grasp_wrench, the function the plant's physics step evaluates."""
+    out = np.empty(6)
+    p, R, v, ee_p, ee_R, ee_v, g_p, g_R, k, d = (
+        np.ascontiguousarray(a, dtype=np.float64)
+        for a in (*obj, *ee, grasp.position, grasp.rotation, grasp.stiffness, grasp.damping)
+    )
+    plant_kernel.grasp_wrench(p, R, v, ee_p, ee_R, ee_v, g_p, g_R, k, d, out)
+    return out
+
+
 def test_the_grasp_wrench_is_the_spring_damper_written_out(plant: MultibodyPlant) -> None:
     rng = np.random.default_rng(7)
     for grasp in plant.scenario.grasps:
@@ -57,7 +73,7 @@ def test_the_grasp_wrench_is_the_spring_damper_written_out(plant: MultibodyPlant
                 rng.normal(0.0, 1.0, 6),
             )
             np.testing.assert_allclose(
-                plant._grasp_wrench(grasp, obj, ee),
+                kernel_wrench(grasp, obj, ee),
                 reference_wrench(grasp, obj, ee),
                 rtol=1e-9,
                 atol=1e-9,

@@ -344,7 +344,6 @@ class MultibodyPlant:
         for arm, grasp in zip(self._arms, scenario.grasps, strict=True):
             self._check_grasp_alignment(arm, grasp)
             self._constraints.append(self._fix(arm, grasp) if grasp.rigid else None)
-        self._last_wrenches = [np.zeros(6) for _ in self._arms]
         self._last_contact = np.zeros(6)
         # The rows plant_kernel.substep_forces reads and writes (see its docstring).
         n = len(self._arms)
@@ -363,6 +362,7 @@ class MultibodyPlant:
                 ]
             )
         self._compliant = np.array([not g.rigid for g in scenario.grasps])
+        self._compliant_arms = [int(i) for i in np.flatnonzero(self._compliant)]
         wall = scenario.obstacle
         self._wall_row = (
             np.concatenate([wall.position, wall.normal, [wall.stiffness, wall.damping]])
@@ -545,42 +545,6 @@ class MultibodyPlant:
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
     # -- forces
-    def _grasp_wrench(
-        self,
-        grasp: GraspSpec,
-        obj: tuple[np.ndarray, np.ndarray, np.ndarray],
-        ee: tuple[np.ndarray, np.ndarray, np.ndarray],
-    ) -> np.ndarray:
-        """The 6-DOF spring-damper wrench the end-effector (pose and twist ``ee``) applies on the
-        object at the grasp point (plant_kernel.grasp_wrench)."""
-        out = np.empty(6)
-        p, R, v, ee_p, ee_R, ee_v = (np.ascontiguousarray(a, dtype=np.float64) for a in (*obj, *ee))
-        plant_kernel.grasp_wrench(
-            p,
-            R,
-            v,
-            ee_p,
-            ee_R,
-            ee_v,
-            np.ascontiguousarray(grasp.position, dtype=np.float64),
-            np.ascontiguousarray(grasp.rotation, dtype=np.float64),
-            np.ascontiguousarray(grasp.stiffness, dtype=np.float64),
-            np.ascontiguousarray(grasp.damping, dtype=np.float64),
-            out,
-        )
-        return out
-
-    def _penalty_contact(self, obj: tuple[np.ndarray, np.ndarray, np.ndarray]) -> np.ndarray:
-        """Wall penalty on the box's eight corners, as a wrench on the object at its COM
-        (plant_kernel.penalty_wrench); zeros without a penalty wall."""
-        out = np.zeros(6)
-        if self._wall_row.size:
-            position, rotation, twist = (np.ascontiguousarray(a, dtype=np.float64) for a in obj)
-            plant_kernel.penalty_wrench(
-                position, rotation, twist, self._corners, self._wall_row, out
-            )
-        return out
-
     def _bullet_contact(self, obj_pos: np.ndarray) -> np.ndarray:
         wrench = np.zeros(6)
         assert self._wall_body is not None
@@ -599,7 +563,6 @@ class MultibodyPlant:
         grasp springs and the wall (plant_kernel.substep_forces), then Bullet's step."""
         client, box, world = self._client, self._box, pb.WORLD_FRAME
         contact_sum = np.zeros(6)
-        compliant = [i for i, c in enumerate(self._compliant) if c]
         penalty = self._wall_row.size > 0
         for _ in range(self.scenario.physics.substeps):
             targets = self.hold_efforts(*hold) if hold is not None else commands
@@ -614,7 +577,7 @@ class MultibodyPlant:
                 )
             obj = self._spring_forces(self._wall_row, self._contact)
             rows = self._forces.tolist()
-            for i in compliant:
+            for i in self._compliant_arms:
                 # On the object at the grasp point; the opposite on the arm, at the tool point.
                 f, body, link = rows[i], self._arms[i].body, self._arms[i].ee_link
                 pb.applyExternalForce(box, -1, f[0:3], f[6:9], world, physicsClientId=client)
@@ -639,9 +602,8 @@ class MultibodyPlant:
         plant_kernel.substep_forces into ``self._forces`` (and the penalty of ``wall`` into
         ``contact``); the object's row."""
         obj = self._read_object()
-        for i, compliant in enumerate(self._compliant):
-            if compliant:
-                self._read_link(i)
+        for i in self._compliant_arms:
+            self._read_link(i)
         plant_kernel.substep_forces(
             obj,
             self._link_rows,

@@ -11,7 +11,13 @@ import pytest
 import rclpy
 from rclpy.context import Context
 
-from harness import Processes, TopicProbe, fastdds_shm_files, private_domain_id
+from harness import (
+    Processes,
+    TopicProbe,
+    dead_shared_memory,
+    fastdds_shm_files,
+    private_domain_id,
+)
 from mic_controller.scenario import load_scenario
 from mic_sim_bridge.plants import MultibodyPlant, make_plant
 
@@ -38,12 +44,30 @@ def pytest_report_header(config: pytest.Config) -> str:
 
 @pytest.fixture
 def procs(tmp_path: Path) -> Iterator[Processes]:
-    """Start processes with ``procs.start(...)``; all are ended when the test ends."""
+    """Start processes with ``procs.start(...)``; all are ended when the test ends.
+
+    The test then errors if one of them had to be SIGKILLed at the end (it did not exit on
+    SIGINT) or if one of its processes died leaving Fast DDS shared memory in /dev/shm: the
+    session-wide check below would see the leftovers too, but could not say which test."""
+    before = fastdds_shm_files()
     manager = Processes(tmp_path)
     try:
         yield manager
     finally:
         manager.stop_all()
+        killed = manager.killed
+        leaked = dead_shared_memory(before)
+        problems = []
+        if killed:
+            problems.append(f"did not exit within 20 s of SIGINT and were SIGKILLed: {killed}")
+        if leaked:
+            exits = ", ".join(f"{p.name} {p.popen.returncode}" for p in manager.procs)
+            problems.append(
+                f"Fast DDS shared memory left in /dev/shm by a process that died: {leaked}"
+                f" (exit codes: {exits})"
+            )
+        if problems:
+            pytest.fail("; ".join(problems))
 
 
 @pytest.fixture(scope="session")

@@ -93,6 +93,7 @@ class Processes:
     def __init__(self, workdir: Path) -> None:
         self.workdir = workdir
         self.procs: list[Proc] = []
+        self.killed: list[str] = []  # the names of those SIGKILLed by stop_all, in order
 
     def start(
         self,
@@ -119,19 +120,28 @@ class Processes:
     def python(self, script: Path, *args: str, name: str | None = None) -> Proc:
         return self.start([sys.executable, str(script), *args], name=name or script.stem)
 
-    def stop_all(self, grace: float = 5.0) -> None:
+    def stop_all(self, grace: float = 20.0) -> list[str]:
+        """SIGINT to every process still running; SIGKILL to those not gone ``grace`` s later.
+
+        Returns the names of the processes that had to be SIGKILLed (also added to
+        ``killed``): a node that does not exit on SIGINT is a bug of its own, and it leaves its
+        Fast DDS segments behind."""
         for proc in self.procs:
             proc.signal(signal.SIGINT)
         deadline = time.monotonic() + grace
+        killed: list[str] = []
         for proc in self.procs:
             try:
                 proc.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 proc.signal(signal.SIGKILL)
                 proc.popen.wait(timeout=5)
+                killed.append(proc.name)
+        self.killed += killed
         for proc in self.procs:
             for handle in proc._files:
                 handle.close()
+        return killed
 
 
 class TopicProbe:
@@ -182,6 +192,16 @@ def clean_dead_shared_memory() -> None:
     cleaning up (a SIGKILLed node); segments a live process holds are left alone. A test that
     SIGKILLs a node calls this, or the session's leftover check would rightly fail."""
     subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True, timeout=60)
+
+
+def dead_shared_memory(since: set[str]) -> list[str]:
+    """The Fast DDS files created after ``since`` was taken whose owner died without removing
+    them: ``fastdds shm clean`` is run, and what it removed of them is returned (sorted)."""
+    new_files = fastdds_shm_files() - since
+    if not new_files:
+        return []
+    clean_dead_shared_memory()
+    return sorted(new_files - fastdds_shm_files())
 
 
 def children_of(pid: int) -> dict[int, str]:

@@ -29,6 +29,7 @@ from harness import (
     log_lines,
 )
 from mic_controller import topics
+from mic_controller.scenario import load_scenario
 from mic_msgs.msg import EffortCommand, SimStatus
 
 pytestmark = pytest.mark.ros
@@ -142,7 +143,8 @@ def test_a_sigkilled_mic_node_under_mic_run_is_named_held_by_the_watchdog_and_re
     mcap = out / "paper_1dof_mic" / "paper_1dof_mic.mcap"
     assert f"mic_run: recording (closed cleanly, up to the failure): {mcap}" in err, err
     sim_log = (mcap.parent / "sim_node.log").read_text()
-    engaged = log_lines(sim_log, "watchdog: no commands for 0.1 s: holding the arms")
+    timeout = load_scenario("paper_1dof").watchdog.lockstep_timeout_s  # lockstep's, 2 s
+    engaged = log_lines(sim_log, f"watchdog: no commands for {timeout:g} s: holding the arms")
     assert engaged and engaged[-1][0] > killed_wall, sim_log[-2000:]
     engaged_wall = engaged[-1][0]  # (a loaded machine may have engaged it before, briefly)
 

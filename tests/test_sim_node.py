@@ -310,9 +310,16 @@ def test_two_lockstep_runs_give_bitwise_identical_sensor_streams_whichever_way_t
 def test_the_watchdog_holds_the_arms_when_commands_stop_and_releases_when_they_return(
     procs: Processes, probe: TopicProbe
 ) -> None:
+    """In lockstep, with the lockstep timeout set to the scenario's 0.1 s command timeout."""
     status = probe.subscribe(topics.SIM_STATUS, SimStatus)
     odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
-    sim = start_sim(procs, "dual_arm_box_stiff", "status_period_ticks:=20", probe=probe)
+    sim = start_sim(
+        procs,
+        "dual_arm_box_stiff",
+        "status_period_ticks:=20",
+        "lockstep_timeout_s:=0.1",
+        probe=probe,
+    )
     echo = procs.python(
         ECHO,
         "left:7,right:7",
@@ -472,3 +479,42 @@ def test_real_time_waits_for_the_named_subscriber_and_then_misses_no_tick(
     ticks = [round(stamp_s(m) * 1000) for m in joints[:200]]
     assert ticks == list(range(200))
     assert "subscribes to the sensor topics: stepping" in sim.output()
+
+
+def test_in_lockstep_a_controller_late_by_less_than_the_lockstep_timeout_changes_nothing(
+    procs: Processes, probe: TopicProbe, tmp_path: Path
+) -> None:
+    """The controller sleeps 0.5 s before answering tick 200: longer than the scenario's 0.1 s
+    command timeout, shorter than lockstep's 2 s. The world waits for it: no hold, every tick
+    answered, and the bridge measured the wait."""
+    status = probe.subscribe(topics.SIM_STATUS, SimStatus)
+    report = tmp_path / "timing.json"
+    sim = start_sim(
+        procs,
+        "dual_arm_box_stiff",
+        "status_period_ticks:=20",
+        "max_ticks:=400",
+        f"timing_report:={report}",
+        probe=probe,
+    )
+    echo = procs.python(
+        ECHO,
+        "left:7,right:7",
+        "--gravity-scenario",
+        "dual_arm_box_stiff",
+        "--stall-at",
+        "200",
+        "--stall-for",
+        "0.5",
+    )
+    # The report is written when the 400 ticks are done (sim_node then stays up).
+    assert probe.spin_until(report.exists, 60.0, [sim, echo]), sim.output()[-3000:]
+    probe.spin_until(lambda: False, 0.2)  # the last /sim/status arrives
+    assert status and status[-1].tick >= 380, [s.tick for s in status[-3:]]
+    assert not any(s.watchdog_active or s.watchdog_engagements for s in status)
+    assert "watchdog 2 s -> gravity hold" in sim.output()  # lockstep's timeout, logged
+    assert "watchdog: no commands" not in sim.output(), sim.output()
+    timing = json.loads(report.read_text())
+    waited = timing["sensor_to_command_s"]
+    assert waited["count"] == 399  # ticks 1-399 answered (tick 0 is not counted)
+    assert 0.5 <= waited["max"] < 2.0

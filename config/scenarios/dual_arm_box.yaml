@@ -83,6 +83,7 @@ controller:
   squeeze_forces: [10.0]       # [N] internal squeeze between the two grasps
 
 watchdog:
-  command_timeout_s: 0.1
+  command_timeout_s: 0.1           # [s, wall] real time
+  lockstep_timeout_s: 2.0          # [s, wall] lockstep: the world waits meanwhile
   hold: gravity
   hold_damping: 5.0

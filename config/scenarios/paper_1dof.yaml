@@ -72,6 +72,7 @@ controller:
   estimator: exact             # the paper feeds the exact contact force
 
 watchdog:
-  command_timeout_s: 0.1
+  command_timeout_s: 0.1           # [s, wall] real time
+  lockstep_timeout_s: 2.0          # [s, wall] lockstep: the world waits meanwhile
   hold: damping
   hold_damping: 500.0          # [N s/m] on the prismatic joint while held

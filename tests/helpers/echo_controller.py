@@ -7,6 +7,8 @@ Usage: echo_controller.py ARM:N[,ARM:N...] [--effort VALUE] [--per-arm] [--gravi
   --gravity-scenario  compute gravity-compensation efforts with Pinocchio from this scenario's models
   --stop-after  stop answering after this many ticks (the process stays up)
   --pause-for   with --stop-after: resume answering after this many seconds of wall time
+  --stall-at    before answering the tick after this many answered, sleep --stall-for seconds
+                (once): a controller that is late, not gone
 """
 
 from __future__ import annotations
@@ -34,6 +36,8 @@ def main() -> int:
     parser.add_argument("--gravity-scenario", default="")
     parser.add_argument("--stop-after", type=int, default=0)
     parser.add_argument("--pause-for", type=float, default=0.0)
+    parser.add_argument("--stall-at", type=int, default=0)
+    parser.add_argument("--stall-for", type=float, default=0.0)
     args = parser.parse_args()
     arms = [(a.split(":")[0], int(a.split(":")[1])) for a in args.arms.split(",")]
     models = []
@@ -67,6 +71,8 @@ def main() -> int:
                 answered["paused_at"] = now
             if not args.pause_for or now - answered["paused_at"] < args.pause_for:
                 return
+        if args.stall_at and answered["ticks"] == args.stall_at:
+            time.sleep(args.stall_for)
         answered["ticks"] += 1
         efforts = []
         offset = 0

@@ -352,11 +352,17 @@ class ControllerSpec:
 class WatchdogSpec:
     """When commands stop for ``command_timeout_s`` [s, wall clock] the arms are held:
     ``damping`` (zero effort plus joint damping ``hold_damping`` [N m s/rad]) or ``gravity``
-    (gravity compensation plus that damping)."""
+    (gravity compensation plus that damping).
+
+    In lockstep the world does not move while the bridge waits for a tick's answer, so there
+    the hold engages only after ``lockstep_timeout_s`` [s, wall clock] without one: a stall of
+    the machine (one of 0.34 s was seen in the test suite, with the commands then back) must
+    not change a run that is deterministic, and a controller that is gone is still held."""
 
     command_timeout_s: float
     hold: str
     hold_damping: float
+    lockstep_timeout_s: float = 2.0
 
 
 @dataclass(frozen=True)
@@ -658,6 +664,9 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
             ),
             hold=n.string("hold", "gravity", choices=("damping", "gravity")),
             hold_damping=n.number("hold_damping", 5.0, minimum=0.0),
+            lockstep_timeout_s=n.number(
+                "lockstep_timeout_s", 2.0, minimum=0.0, exclusive_minimum=True
+            ),
         ),
     )
     scenario = Scenario(

@@ -372,7 +372,9 @@ def child_failure(
         flush=True,
     )
     lost = time.monotonic()
-    deadline = lost + scenario.watchdog.command_timeout_s + WATCHDOG_REPORT_GRACE_S
+    w = scenario.watchdog
+    timeout = w.command_timeout_s if run.args.realtime else w.lockstep_timeout_s
+    deadline = lost + timeout + WATCHDOG_REPORT_GRACE_S
     held = None
     while time.monotonic() < deadline and not stop["now"] and all(c.alive() for c in others):
         rclpy.spin_once(node, timeout_sec=0.05)

@@ -27,9 +27,11 @@ Modes:
             already received.
 Both measure the sensor-to-command time (first sensor message out to the bridge taking the
 answering command; tick 0 not counted) and, with ``timing_report``, write it and the real-time factor to a JSON file at the end.
-In both, when commands stop for longer than the watchdog's ``command_timeout_s`` (wall clock)
-the arms are held (joint damping, or gravity compensation plus damping) and a warning says
-so; control resumes when commands return.
+In both, when commands stop for longer than the watchdog's ``command_timeout_s`` (wall clock;
+in lockstep its ``lockstep_timeout_s``, 2 s by default: there the world waits, and a stall
+of the machine must not change a deterministic run) the arms are held (joint damping, or
+gravity compensation plus damping) and a warning says so; control resumes when commands
+return.
 """
 
 from __future__ import annotations
@@ -95,6 +97,11 @@ class SimNode(Node):
         mode = self._param("mode", "lockstep", "lockstep | realtime")
         timeout = self._param(
             "command_timeout_s", -1.0, "watchdog timeout [s, wall]; <= 0: the scenario's"
+        )
+        lockstep_timeout = self._param(
+            "lockstep_timeout_s",
+            -1.0,
+            "watchdog timeout in lockstep [s, wall]; <= 0: the scenario's",
         )
         hold = self._param("watchdog_hold", "", "damping | gravity; empty: the scenario's")
         self.status_period = self._param(
@@ -170,6 +177,8 @@ class SimNode(Node):
         watchdog = scenario.watchdog
         if float(timeout) > 0.0:
             watchdog = replace(watchdog, command_timeout_s=float(timeout))
+        if float(lockstep_timeout) > 0.0:
+            watchdog = replace(watchdog, lockstep_timeout_s=float(lockstep_timeout))
         if hold:
             watchdog = replace(watchdog, hold=str(hold))
         self.scenario: Scenario = replace(scenario, watchdog=watchdog)
@@ -181,7 +190,9 @@ class SimNode(Node):
         self.noise = SensorNoise(self.scenario.sensors)
         self.period_ns = round(1e9 / self.scenario.physics.control_rate_hz)
         self.tick = 0
-        self.watchdog = Watchdog(watchdog.command_timeout_s)
+        self.watchdog = Watchdog(
+            watchdog.lockstep_timeout_s if self.mode == "lockstep" else watchdog.command_timeout_s
+        )
         limits = getattr(self.plant, "effort_limits", None)
         arms = []
         for i, arm in enumerate(self.scenario.arms):
@@ -268,7 +279,7 @@ class SimNode(Node):
         self.get_logger().info(
             f"scenario {self.scenario.name} ({self.scenario.description}); mode {self.mode}; "
             f"{len(self.scenario.arms)} arm(s); {self.scenario.physics.control_rate_hz:g} Hz x "
-            f"{self.scenario.physics.substeps} substeps; watchdog {watchdog.command_timeout_s:g} s -> {watchdog.hold} hold"
+            f"{self.scenario.physics.substeps} substeps; watchdog {self.watchdog.timeout_s:g} s -> {watchdog.hold} hold"
         )
 
     def _param(self, name: str, default: Any, description: str, minimum: int | None = None) -> Any:
@@ -453,7 +464,7 @@ class SimNode(Node):
         if change == "engaged":
             w = self.scenario.watchdog
             self.get_logger().warning(
-                f"watchdog: no commands for {w.command_timeout_s:g} s: holding the arms ({w.hold} hold)"
+                f"watchdog: no commands for {self.watchdog.timeout_s:g} s: holding the arms ({w.hold} hold)"
             )
         elif change == "released":
             self.get_logger().info("watchdog: commands are back: control resumed")

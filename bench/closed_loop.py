@@ -175,6 +175,11 @@ LEVERS = (
         "mic_node apart instead of sim_node (--cpu-placement controller-apart)",
     ),
     ("clock", ("--clock-every", "1"), "/clock every tick (--clock-every 1)"),
+    (
+        "event_threads",
+        ("--event-threads", "normal"),
+        "the middleware's event threads of normal policy (--event-threads normal)",
+    ),
 )
 UNPLACED = ("--cpu-placement", "none")
 

@@ -178,15 +178,20 @@ class Run:
         self.children.append(child)
         return child
 
-    def set_batch(self, name: str) -> None:
-        """Every thread of child ``name`` to SCHED_BATCH (sched(7)): it never preempts a
-        running process when it wakes up (threads it starts later inherit it)."""
+    def set_batch(self, name: str, thread_prefix: str = "") -> None:
+        """The threads of child ``name`` whose name starts with ``thread_prefix`` (all of
+        them by default) to SCHED_BATCH (sched(7)): such a thread never preempts a running
+        one when it wakes up (threads it starts later inherit it)."""
         for child in self.children:
             if child.name != name:
                 continue
             with contextlib.suppress(OSError):
                 for tid in os.listdir(f"/proc/{child.popen.pid}/task"):
                     with contextlib.suppress(OSError):
+                        if thread_prefix:
+                            comm = Path(f"/proc/{child.popen.pid}/task/{tid}/comm").read_text()
+                            if not comm.startswith(thread_prefix):
+                                continue
                         os.sched_setscheduler(int(tid), os.SCHED_BATCH, os.sched_param(0))
 
     def failed_child(self) -> Child | None:
@@ -283,6 +288,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         help="poll (default): sim_node waits for commands and ticks busy (one core busy; "
         "measured on 2 cores, dual_arm_box: lockstep ~10 %% faster, real time 38-49 %% -> "
         "7-17 %% late ticks); sleep: it blocks in its executor",
+    )
+    parser.add_argument(
+        "--event-threads",
+        choices=("batch", "normal"),
+        default="batch",
+        help="batch (default): once the commands flow, Fast DDS's event thread (dds.ev.*) of "
+        "sim_node and of mic_node runs as SCHED_BATCH. A reliable writer wakes it at every "
+        "sample it sends (to restart a timer), and a woken thread of normal policy preempts "
+        "the node mid-tick. Measured on 2 cores, dual_arm_box: lockstep 1.05-1.08x vs "
+        "0.98-1.01x real time, sensor-to-command median 0.57-0.59 vs 0.62-0.65 ms; real "
+        "time 15 s: 0.12-0.27 %% vs 0.67-0.85 %% late ticks. normal: left as started",
     )
     parser.add_argument(
         "--clock-every",
@@ -524,6 +540,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             # bridge runs on meanwhile, and a recorder held back past the publishers' queue
             # depth, 100 ms, loses messages).
             batch_pending = args.cpu_placement.endswith("-apart")
+            events_pending = args.event_threads == "batch"
             while not stop["now"]:
                 rclpy.spin_once(node, timeout_sec=0.1)
                 failed = run.failed_child()
@@ -552,6 +569,13 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 if batch_pending and status.commands_accepted > 0:
                     run.set_batch("mic_record")
                     batch_pending = False
+                if events_pending and status.commands_accepted > 0:
+                    # Fast DDS's event thread of each node (dds.ev.*), woken at every
+                    # reliable sample sent (its nack-suppression timer is restarted), runs
+                    # when the node waits instead of preempting it mid-tick.
+                    run.set_batch("sim_node", "dds.ev.")
+                    run.set_batch("mic_node", "dds.ev.")
+                    events_pending = False
                 progress.show(
                     status.tick / scenario.physics.control_rate_hz,
                     time.monotonic() - (sim_started or time.monotonic()),

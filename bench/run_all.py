@@ -35,31 +35,46 @@ def fmt(value: Any, scale: float = 1.0, digits: int = 2) -> str:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true")
+    parser.add_argument(
+        "--summary-only",
+        action="store_true",
+        help="write summary.md from the results/*.json of the last run, running nothing",
+    )
     args = parser.parse_args()
     RESULTS.mkdir(exist_ok=True)
     started = time.monotonic()
     quick = args.quick
-    step = run(
-        "controller_step.py",
-        RESULTS / "controller_step.json",
-        *(["--ticks", "500"] if quick else []),
-    )
-    analysis = run(
-        "analysis.py",
-        RESULTS / "analysis.json",
-        "--seconds",
-        "5" if quick else "60",
-        "--repeat",
-        "1" if quick else "3",
-    )
-    loop = run(
-        "closed_loop.py",
-        RESULTS / "closed_loop.json",
-        "--seconds",
-        "2" if quick else "5",
-        "--realtime-seconds",
-        "5" if quick else "60",
-    )
+    if args.summary_only:
+        step, analysis, loop = (
+            json.loads((RESULTS / f"{name}.json").read_text())
+            for name in ("controller_step", "analysis", "closed_loop")
+        )
+        total_s = loop.get("total_benchmark_s")
+    else:
+        step = run(
+            "controller_step.py",
+            RESULTS / "controller_step.json",
+            *(["--ticks", "500"] if quick else []),
+        )
+        analysis = run(
+            "analysis.py",
+            RESULTS / "analysis.json",
+            "--seconds",
+            "5" if quick else "60",
+            "--repeat",
+            "1" if quick else "3",
+        )
+        loop = run(
+            "closed_loop.py",
+            RESULTS / "closed_loop.json",
+            "--seconds",
+            "2" if quick else "5",
+            "--realtime-seconds",
+            "5" if quick else "60",
+        )
+        total_s = time.monotonic() - started
+        loop["total_benchmark_s"] = total_s  # for a later --summary-only
+        (RESULTS / "closed_loop.json").write_text(json.dumps(loop, indent=2) + "\n")
     lines = [
         "# Benchmarks (one run of `make bench` on this machine)",
         "",
@@ -97,8 +112,9 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
-        for lever in ("sleep", "unplaced", "controller_apart", "clock"):
-            b = loop.get(f"loop_{scenario}_{lever}", {})
+        levers = [k for k in loop if k.startswith(f"loop_{scenario}_")]  # closed_loop.LEVERS
+        for key in levers:
+            b, lever = loop[key], key.removeprefix(f"loop_{scenario}_")
             if b.get("rtf") and s.get("rtf"):
                 lines.append(
                     f"| lever: {b.get('what', lever)}, {scenario} | {fmt(b.get('rtf'))}x, "
@@ -152,7 +168,8 @@ def main() -> int:
             lines.append(
                 f"| {span} | " + " | ".join(str(h["counts"][k]) for _, h in histograms) + " |"
             )
-    lines += ["", f"Total benchmark time: {time.monotonic() - started:.0f} s."]
+    if total_s is not None:
+        lines += ["", f"Total benchmark time: {total_s:.0f} s."]
     summary = RESULTS / "summary.md"
     summary.write_text("\n".join(lines) + "\n")
     print("\n" + "\n".join(lines))

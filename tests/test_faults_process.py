@@ -419,13 +419,18 @@ def test_mic_run_refuses_an_unusable_out_path_with_one_line_and_status_2(
             ["--realtime", "--clock-every", "10"],
             "--clock-every must be 1 with --realtime: mic_node's timer runs on /clock",
         ),
+        (
+            ["--controller-tick", "timer"],
+            "--controller-tick timer needs --realtime: lockstep steps on the answers",
+        ),
     ],
 )
-def test_mic_run_refuses_a_clock_period_its_controller_cannot_run_on(
+def test_mic_run_refuses_a_clock_period_or_tick_its_controller_cannot_run_on(
     procs: Processes, tmp_path: Path, args: list[str], cause: str
 ) -> None:
     """``--clock-every``: /clock every N ticks. In real time mic_node ticks on a timer that runs
-    on /clock, so only 1 will do there; below 1 is no period.
+    on /clock, so only 1 will do there; below 1 is no period. ``--controller-tick timer``: in
+    lockstep the bridge steps only on the answers to its sensors, so mic_node must tick on them.
 
     Expected: mic_run starts nothing and exits with argparse's usage error (status 2) naming
     the option, without a traceback."""

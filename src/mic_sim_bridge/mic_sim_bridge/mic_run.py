@@ -290,6 +290,17 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "7-17 %% late ticks); sleep: it blocks in its executor",
     )
     parser.add_argument(
+        "--controller-tick",
+        choices=("auto", "sensors", "timer"),
+        default="auto",
+        help="what starts a tick of mic_node: sensors (each new sensor stamp) or timer (its "
+        "1 kHz timer on /clock, using the newest samples); auto (default): sensors in "
+        "lockstep, which needs it, timer in real time. Measured on 2 cores, dual_arm_box, "
+        "real time, 20 s: timer 0.80-1.02 %% late ticks, 67-73 %% of them answered; sensors "
+        "4.2-7.8 %% late, 76-86 %% answered (mic_node shares its core with mic_record and "
+        "skips the sensor samples it is too late for; each answer taken costs the bridge too)",
+    )
+    parser.add_argument(
         "--event-threads",
         choices=("batch", "normal"),
         default="batch",
@@ -316,6 +327,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         args.clock_every = 1 if args.realtime else LOCKSTEP_CLOCK_EVERY
     if args.clock_every < 1:
         parser.error(f"--clock-every must be >= 1, got {args.clock_every}")
+    if args.controller_tick == "auto":
+        args.controller_tick = "timer" if args.realtime else "sensors"
+    if not args.realtime and args.controller_tick == "timer":
+        parser.error("--controller-tick timer needs --realtime: lockstep steps on the answers")
     if args.realtime and args.clock_every != 1:
         parser.error("--clock-every must be 1 with --realtime: mic_node's timer runs on /clock")
     if args.cpu_placement == "auto":
@@ -520,7 +535,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             ]
             if args.estimator:
                 mic_args += ["-p", f"estimator:={args.estimator}"]
-            if args.realtime:
+            if args.controller_tick == "timer":
                 mic_args += ["-p", "tick_source:=timer"]
             # The bridge takes the stamped /mic/effort_command; the per-arm topics (the
             # ros2_control interface real hardware listens on) would only add traffic.

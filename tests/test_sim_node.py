@@ -52,6 +52,11 @@ def stamp_s(msg: Any) -> float:
     return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
 
 
+def gravity_echo(procs: Processes, scenario: str, *options: str) -> Proc:
+    """The echo controller answering the two iiwa with gravity compensation (see its usage)."""
+    return procs.python(ECHO, "left:7,right:7", "--gravity-scenario", scenario, *options)
+
+
 # ----------------------------------------------------------------------------- paper_1dof
 
 
@@ -172,7 +177,7 @@ def test_gravity_compensation_keeps_the_dual_arm_box_still(
     odom = probe.subscribe(topics.OBJECT_ODOM, Odometry)
     joints = probe.subscribe(topics.JOINT_STATES, JointState)
     sim = start_sim(procs, "dual_arm_box_stiff", "max_ticks:=2000", probe=probe)
-    echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box_stiff")
+    echo = gravity_echo(procs, "dual_arm_box_stiff")
     assert probe.spin_until(lambda: bool(odom) and stamp_s(odom[-1]) >= 2.0, 90.0, [sim, echo]), (
         sim.output()[-2000:]
     )
@@ -200,7 +205,7 @@ def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
     sim = start_sim(
         procs, "dual_arm_box", "max_ticks:=100", f"timing_report:={report}", probe=probe
     )
-    echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
+    echo = gravity_echo(procs, "dual_arm_box")
     assert probe.spin_until(
         lambda: (
             all(m and stamp_s(m[-1]) >= 0.1 for m in (joints, odom, contact, *wrenches.values()))
@@ -264,7 +269,7 @@ def test_two_lockstep_runs_give_bitwise_identical_sensor_streams_whichever_way_t
         for store in (raw_joints, raw_odom, raw_wrench):
             store.clear()
         sim = start_sim(procs, scenario, "max_ticks:=300", f"wait:={wait}", probe=probe)
-        echo = procs.python(ECHO, "left:7,right:7", "--gravity-scenario", "dual_arm_box")
+        echo = gravity_echo(procs, "dual_arm_box")
 
         def reached_tick_300() -> bool:
             return all(
@@ -320,16 +325,7 @@ def test_the_watchdog_holds_the_arms_when_commands_stop_and_releases_when_they_r
         "lockstep_timeout_s:=0.1",
         probe=probe,
     )
-    echo = procs.python(
-        ECHO,
-        "left:7,right:7",
-        "--gravity-scenario",
-        "dual_arm_box_stiff",
-        "--stop-after",
-        "300",
-        "--pause-for",
-        "1.5",
-    )
+    echo = gravity_echo(procs, "dual_arm_box_stiff", "--stop-after", "300", "--pause-for", "1.5")
     assert probe.spin_until(lambda: any(s.watchdog_active for s in status), 30.0, [sim, echo]), (
         sim.output()
     )
@@ -497,16 +493,7 @@ def test_in_lockstep_a_controller_late_by_less_than_the_lockstep_timeout_changes
         f"timing_report:={report}",
         probe=probe,
     )
-    echo = procs.python(
-        ECHO,
-        "left:7,right:7",
-        "--gravity-scenario",
-        "dual_arm_box_stiff",
-        "--stall-at",
-        "200",
-        "--stall-for",
-        "0.5",
-    )
+    echo = gravity_echo(procs, "dual_arm_box_stiff", "--stall-at", "200", "--stall-for", "0.5")
     # The report is written when the 400 ticks are done (sim_node then stays up).
     assert probe.spin_until(report.exists, 60.0, [sim, echo]), sim.output()[-3000:]
     probe.spin_until(lambda: False, 0.2)  # the last /sim/status arrives

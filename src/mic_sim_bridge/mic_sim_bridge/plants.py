@@ -372,6 +372,11 @@ class MultibodyPlant:
         self._forces = np.zeros((n, plant_kernel.FORCES))
         self._contact = np.zeros(6)
         self._contact_scratch = np.zeros(6)
+        # The object and link rows hold PyBullet's state as it is now: read by measure(), they
+        # serve the next period's first physics step too (nothing moves in between), and the
+        # next stepSimulation makes them old. (The plant owns its PyBullet world: state set
+        # on it from outside, between measure() and step(), is not seen by that first step.)
+        self._rows_current = False
         self.measure()  # compiles (or loads from numba's cache) the kernel: no step waits for it
 
     # -- building
@@ -575,7 +580,7 @@ class MultibodyPlant:
                     forces=arm.applied.tolist(),
                     physicsClientId=client,
                 )
-            obj = self._spring_forces(self._wall_row, self._contact)
+            obj = self._spring_forces(self._wall_row, self._contact, read=not self._rows_current)
             rows = self._forces.tolist()
             for i in self._compliant_arms:
                 # On the object at the grasp point; the opposite on the arm, at the tool point.
@@ -592,18 +597,25 @@ class MultibodyPlant:
                     pb.applyExternalTorque(box, -1, c[3:6], world, physicsClientId=client)
                 contact_sum += contact
             pb.stepSimulation(physicsClientId=client)
+            self._rows_current = False
             if self._wall_body is not None:
                 contact_sum += self._bullet_contact(self._object_state()[0])
         self._last_contact = contact_sum / self.scenario.physics.substeps
         self.time += self.scenario.physics.control_period_s
 
-    def _spring_forces(self, wall: np.ndarray, contact: np.ndarray) -> np.ndarray:
-        """Read the object and each compliant arm's link from PyBullet and evaluate
-        plant_kernel.substep_forces into ``self._forces`` (and the penalty of ``wall`` into
-        ``contact``); the object's row."""
-        obj = self._read_object()
-        for i in self._compliant_arms:
-            self._read_link(i)
+    def _spring_forces(
+        self, wall: np.ndarray, contact: np.ndarray, read: bool = True
+    ) -> np.ndarray:
+        """Read the object and each compliant arm's link from PyBullet (unless ``read`` is
+        False: the rows are current) and evaluate plant_kernel.substep_forces into
+        ``self._forces`` (and the penalty of ``wall`` into ``contact``); the object's row."""
+        if read:
+            obj = self._read_object()
+            for i in self._compliant_arms:
+                self._read_link(i)
+            self._rows_current = True
+        else:
+            obj = self._obj_row
         plant_kernel.substep_forces(
             obj,
             self._link_rows,

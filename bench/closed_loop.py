@@ -182,6 +182,7 @@ LEVERS = (
     ),
 )
 UNPLACED = ("--cpu-placement", "none")
+RSS_BASELINE_S = 10  # the real-time run's memory growth is counted from this sample on
 
 
 def mic_run(
@@ -379,8 +380,11 @@ def main() -> int:
             out = Path(tmp) / key
             _, metrics, rss = mic_run("dual_arm_box", args.realtime_seconds, out, "--realtime")
             report = sim_report(out)
+            # From 10 s in (samples at 1 Hz): before that the nodes may still be starting up
+            # (imports, numba's cache) on this VM, and a baseline taken at 2 s counted start-up
+            # as growth (mic_node +85 MB in one run, +4 to +15 MB in others; +0.0 in the soak).
             growth = {
-                name: (values[-1] - values[min(2, len(values) - 1)]) / 1024
+                name: (values[-1] - values[min(RSS_BASELINE_S, len(values) - 1)]) / 1024
                 for name, values in rss.items()
                 if values
             }

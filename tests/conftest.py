@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import os
-import subprocess
 from collections.abc import Iterator
 from pathlib import Path
 
@@ -12,6 +11,7 @@ import rclpy
 from rclpy.context import Context
 
 from harness import (
+    STOP_GRACE_S,
     Processes,
     TopicProbe,
     dead_shared_memory,
@@ -29,7 +29,6 @@ def pytest_configure(config: pytest.Config) -> None:
     os.environ["ROS_DOMAIN_ID"] = str(domain)
     os.environ.setdefault("RMW_IMPLEMENTATION", "rmw_fastrtps_cpp")
     config._mic_domain = manager  # type: ignore[attr-defined]
-    config._mic_shm_before = fastdds_shm_files()  # type: ignore[attr-defined]
 
 
 def pytest_unconfigure(config: pytest.Config) -> None:
@@ -59,7 +58,9 @@ def procs(tmp_path: Path) -> Iterator[Processes]:
         leaked = dead_shared_memory(before)
         problems = []
         if killed:
-            problems.append(f"did not exit within 20 s of SIGINT and were SIGKILLed: {killed}")
+            problems.append(
+                f"did not exit within {STOP_GRACE_S:g} s of SIGINT and were SIGKILLed: {killed}"
+            )
         if leaked:
             exits = ", ".join(f"{p.name} {p.popen.returncode}" for p in manager.procs)
             problems.append(
@@ -87,18 +88,12 @@ def no_leftover_shared_memory(request: pytest.FixtureRequest) -> Iterator[None]:
     before = fastdds_shm_files()
     yield
     # The test process's own rclpy context is shut down by now (fixture order: it was
-    # requested after this one, so it is torn down first).
-    new_files = fastdds_shm_files() - before
-    if not new_files:
-        return
-    # Segments still locked by a live process (a concurrent test session, say) are in use;
-    # `fastdds shm clean` removes only the zombies -- the ones whose owner died without cleaning.
-    subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True)
-    leaked = new_files - fastdds_shm_files()
+    # requested after this one, so it is torn down first). Segments still locked by a live
+    # process (a concurrent test session, say) are in use and not counted: `fastdds shm clean`
+    # removes only those whose owner died without cleaning.
+    leaked = dead_shared_memory(before)
     if leaked:
-        pytest.fail(
-            f"Fast DDS shared-memory files left in /dev/shm by dead processes: {sorted(leaked)}"
-        )
+        pytest.fail(f"Fast DDS shared-memory files left in /dev/shm by dead processes: {leaked}")
 
 
 @pytest.fixture

@@ -24,6 +24,7 @@ from mic_sim_bridge.mic_run import private_domain
 REPO = Path(__file__).resolve().parent.parent
 HELPERS = Path(__file__).resolve().parent / "helpers"
 SHM = Path("/dev/shm")
+STOP_GRACE_S = 20.0  # [s] Processes.stop_all: from SIGINT to SIGKILL
 
 
 @contextlib.contextmanager
@@ -120,28 +121,23 @@ class Processes:
     def python(self, script: Path, *args: str, name: str | None = None) -> Proc:
         return self.start([sys.executable, str(script), *args], name=name or script.stem)
 
-    def stop_all(self, grace: float = 20.0) -> list[str]:
-        """SIGINT to every process still running; SIGKILL to those not gone ``grace`` s later.
-
-        Returns the names of the processes that had to be SIGKILLed (also added to
-        ``killed``): a node that does not exit on SIGINT is a bug of its own, and it leaves its
-        Fast DDS segments behind."""
+    def stop_all(self, grace: float = STOP_GRACE_S) -> None:
+        """SIGINT to every process still running; SIGKILL to those not gone ``grace`` s later,
+        whose names go to ``killed``: a node that does not exit on SIGINT is a bug of its own,
+        and it leaves its Fast DDS segments behind."""
         for proc in self.procs:
             proc.signal(signal.SIGINT)
         deadline = time.monotonic() + grace
-        killed: list[str] = []
         for proc in self.procs:
             try:
                 proc.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
             except subprocess.TimeoutExpired:
                 proc.signal(signal.SIGKILL)
                 proc.popen.wait(timeout=5)
-                killed.append(proc.name)
-        self.killed += killed
+                self.killed.append(proc.name)
         for proc in self.procs:
             for handle in proc._files:
                 handle.close()
-        return killed
 
 
 class TopicProbe:

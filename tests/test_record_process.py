@@ -5,7 +5,6 @@ from __future__ import annotations
 
 import json
 import signal
-import subprocess
 import time
 from pathlib import Path
 from typing import Any
@@ -17,7 +16,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
-from harness import HELPERS, Proc, Processes, executable_path
+from harness import HELPERS, Proc, Processes, clean_dead_shared_memory, executable_path
 from helpers.publish_run_stream import STATUS_EVERY, TYPES, RunStream
 from mic_controller.analysis.mcap_reader import McapRun
 
@@ -138,7 +137,7 @@ def test_a_sigkilled_recorder_leaves_at_least_95_percent_readable(
     rec.signal(signal.SIGKILL)
     rec.wait(timeout=10)
     published = summary_of(publisher)
-    subprocess.run(["fastdds", "shm", "clean"], check=False, capture_output=True)
+    clean_dead_shared_memory()
 
     ticks_before = sum(1 for t in published["tick_wall_ns"] if t < kill_ns)
     sent_before = 10 * ticks_before + len(range(0, ticks_before, STATUS_EVERY))

@@ -364,6 +364,10 @@ class WatchdogSpec:
     hold_damping: float
     lockstep_timeout_s: float = 2.0
 
+    def timeout_s(self, lockstep: bool) -> float:
+        """The hold's timeout [s, wall clock] in lockstep or in real time."""
+        return self.lockstep_timeout_s if lockstep else self.command_timeout_s
+
 
 @dataclass(frozen=True)
 class Scenario:

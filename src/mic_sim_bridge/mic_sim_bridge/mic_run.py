@@ -403,8 +403,7 @@ def child_failure(
         flush=True,
     )
     lost = time.monotonic()
-    w = scenario.watchdog
-    timeout = w.command_timeout_s if run.args.realtime else w.lockstep_timeout_s
+    timeout = scenario.watchdog.timeout_s(lockstep=not run.args.realtime)
     deadline = lost + timeout + WATCHDOG_REPORT_GRACE_S
     held = None
     while time.monotonic() < deadline and not stop["now"] and all(c.alive() for c in others):
@@ -550,12 +549,11 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             )
             progress = Progress(duration)
             sim_started = None
-            # The recorder becomes SCHED_BATCH once the commands flow: while it discovers and
-            # subscribes to the nodes' topics it must not wait behind them (in real time the
-            # bridge runs on meanwhile, and a recorder held back past the publishers' queue
-            # depth, 100 ms, loses messages).
-            batch_pending = args.cpu_placement.endswith("-apart")
-            events_pending = args.event_threads == "batch"
+            # The recorder and the nodes' event threads become SCHED_BATCH once the commands
+            # flow: while the recorder discovers and subscribes to the nodes' topics it must
+            # not wait behind them (in real time the bridge runs on meanwhile, and a recorder
+            # held back past the publishers' queue depth, 100 ms, loses messages).
+            scheduling_pending = True
             while not stop["now"]:
                 rclpy.spin_once(node, timeout_sec=0.1)
                 failed = run.failed_child()
@@ -581,16 +579,16 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                         continue
                 if status.tick > 0 and sim_started is None:
                     sim_started = time.monotonic()
-                if batch_pending and status.commands_accepted > 0:
-                    run.set_batch("mic_record")
-                    batch_pending = False
-                if events_pending and status.commands_accepted > 0:
-                    # Fast DDS's event thread of each node (dds.ev.*), woken at every
-                    # reliable sample sent (its nack-suppression timer is restarted), runs
-                    # when the node waits instead of preempting it mid-tick.
-                    run.set_batch("sim_node", "dds.ev.")
-                    run.set_batch("mic_node", "dds.ev.")
-                    events_pending = False
+                if scheduling_pending and status.commands_accepted > 0:
+                    scheduling_pending = False
+                    if args.cpu_placement.endswith("-apart"):
+                        run.set_batch("mic_record")
+                    if args.event_threads == "batch":
+                        # Fast DDS's event thread of each node (dds.ev.*), woken at every
+                        # reliable sample sent (its nack-suppression timer is restarted),
+                        # runs when the node waits instead of preempting it mid-tick.
+                        run.set_batch("sim_node", "dds.ev.")
+                        run.set_batch("mic_node", "dds.ev.")
                 progress.show(
                     status.tick / scenario.physics.control_rate_hz,
                     time.monotonic() - (sim_started or time.monotonic()),

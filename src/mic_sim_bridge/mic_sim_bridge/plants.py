@@ -580,7 +580,7 @@ class MultibodyPlant:
                     forces=arm.applied.tolist(),
                     physicsClientId=client,
                 )
-            obj = self._spring_forces(self._wall_row, self._contact, read=not self._rows_current)
+            obj = self._spring_forces(self._wall_row, self._contact)
             rows = self._forces.tolist()
             for i in self._compliant_arms:
                 # On the object at the grasp point; the opposite on the arm, at the tool point.
@@ -603,19 +603,16 @@ class MultibodyPlant:
         self._last_contact = contact_sum / self.scenario.physics.substeps
         self.time += self.scenario.physics.control_period_s
 
-    def _spring_forces(
-        self, wall: np.ndarray, contact: np.ndarray, read: bool = True
-    ) -> np.ndarray:
-        """Read the object and each compliant arm's link from PyBullet (unless ``read`` is
-        False: the rows are current) and evaluate plant_kernel.substep_forces into
-        ``self._forces`` (and the penalty of ``wall`` into ``contact``); the object's row."""
-        if read:
-            obj = self._read_object()
+    def _spring_forces(self, wall: np.ndarray, contact: np.ndarray) -> np.ndarray:
+        """Read the object and each compliant arm's link from PyBullet (unless the rows are
+        current: nothing stepped since they were read) and evaluate plant_kernel.substep_forces
+        into ``self._forces`` (and the penalty of ``wall`` into ``contact``); the object's row."""
+        if not self._rows_current:
+            self._read_object()
             for i in self._compliant_arms:
                 self._read_link(i)
             self._rows_current = True
-        else:
-            obj = self._obj_row
+        obj = self._obj_row
         plant_kernel.substep_forces(
             obj,
             self._link_rows,

@@ -190,9 +190,7 @@ class SimNode(Node):
         self.noise = SensorNoise(self.scenario.sensors)
         self.period_ns = round(1e9 / self.scenario.physics.control_rate_hz)
         self.tick = 0
-        self.watchdog = Watchdog(
-            watchdog.lockstep_timeout_s if self.mode == "lockstep" else watchdog.command_timeout_s
-        )
+        self.watchdog = Watchdog(watchdog.timeout_s(lockstep=self.mode == "lockstep"))
         limits = getattr(self.plant, "effort_limits", None)
         arms = []
         for i, arm in enumerate(self.scenario.arms):

@@ -5,7 +5,6 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from scipy import signal
 
 
 class ButterworthActuator:
@@ -19,6 +18,10 @@ class ButterworthActuator:
     """
 
     def __init__(self, cutoff_rad_s: float, step_s: float, size: int) -> None:
+        # Imported here, not at the top: scipy.signal (with the scipy.stats it pulls in) is over
+        # a second of sim_node's start-up, and only a scenario with actuator dynamics needs it.
+        from scipy import signal  # noqa: PLC0415
+
         w0 = float(cutoff_rad_s)
         A = np.array([[0.0, 1.0], [-w0 * w0, -math.sqrt(2.0) * w0]])
         B = np.array([[0.0], [w0 * w0]])

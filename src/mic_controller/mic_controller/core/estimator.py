@@ -27,7 +27,6 @@ from enum import StrEnum
 from typing import NamedTuple
 
 import numpy as np
-from scipy import signal
 
 from mic_controller.core.object_dynamics import ObjectTerms, RigidObject
 from mic_controller.core.spatial import rotation_vector
@@ -75,6 +74,11 @@ class LowPass:
             )
         if order < 1:
             raise ValueError(f"filter order must be >= 1, got {order}")
+        # Imported here, not at the top: scipy.signal (with the scipy.stats it pulls in) is over
+        # a second of every controller's start-up, and only a filtered estimator needs it.
+        from scipy import signal  # noqa: PLC0415
+
+        self._sosfilt = signal.sosfilt
         self._sos = signal.butter(order, cutoff_hz, fs=sample_rate_hz, output="sos")
         self._zi_unit = signal.sosfilt_zi(self._sos)  # steady state for a unit step
         self._zi: FloatArray | None = None
@@ -82,7 +86,7 @@ class LowPass:
     def __call__(self, x: FloatArray) -> FloatArray:
         if self._zi is None:  # start in steady state at the first sample: no start-up transient
             self._zi = self._zi_unit[:, :, None] * x[None, None, :]
-        y, self._zi = signal.sosfilt(self._sos, x[None, :], axis=0, zi=self._zi)
+        y, self._zi = self._sosfilt(self._sos, x[None, :], axis=0, zi=self._zi)
         return np.asarray(y[0], dtype=np.float64)
 
 

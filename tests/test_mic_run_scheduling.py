@@ -5,6 +5,7 @@ thread of sim_node and mic_node (dds.ev.*) as SCHED_BATCH unless --event-threads
 from __future__ import annotations
 
 import os
+import signal
 import time
 from pathlib import Path
 from typing import Any
@@ -37,7 +38,7 @@ def policies_while_running(procs: Processes, tmp_path: Path, *extra: str) -> dic
             "--scenario",
             "paper_1dof",
             "--duration",
-            "4",
+            "2",
             "--out",
             out,
             "--no-analyze",
@@ -52,7 +53,8 @@ def policies_while_running(procs: Processes, tmp_path: Path, *extra: str) -> dic
     for node in ("sim_node", "mic_node", "mic_record"):
         pid = next(p for p, cmd in children.items() if f"/{node} " in cmd or cmd.endswith(node))
         found[node] = thread_policies(pid)
-    assert run.wait(timeout=120) == 0, run.output()
+    run.signal(signal.SIGINT)  # read: the rest of the run would only take time
+    assert run.wait(timeout=60) == 130, run.output()
     return found
 
 

@@ -477,6 +477,26 @@ def test_real_time_waits_for_the_named_subscriber_and_then_misses_no_tick(
     assert "subscribes to the sensor topics: stepping" in sim.output()
 
 
+def test_in_lockstep_no_sensor_goes_out_before_the_named_subscriber_listens(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """start_after_subscriber in lockstep (mic_run starts the recorder beside the controller):
+    no tick-0 sensors (no /clock, no /sim/sensors for a controller) while that node does not
+    subscribe to the sensor topics; then tick 0 goes out, re-sent until a command answers."""
+    clock = probe.subscribe(topics.CLOCK, Clock)
+    bundle = probe.subscribe(topics.SIM_SENSORS, SimSensors)
+    sim = start_sim(procs, "paper_1dof", f"start_after_subscriber:={probe.node.get_name()}")
+    assert not probe.spin_until(lambda: len(clock) + len(bundle) > 0, 3.0, [sim])
+    joints = probe.subscribe(topics.JOINT_STATES, JointState)
+    for topic in (topics.ft_wrench("arm"), topics.CONTACT_WRENCH):
+        probe.subscribe(topic, WrenchStamped)
+    probe.subscribe(topics.OBJECT_ODOM, Odometry)
+    assert probe.spin_until(lambda: len(joints) >= 2, 30.0, [sim]), sim.output()[-2000:]
+    assert {round(stamp_s(m) * 1000) for m in joints} == {0}  # no controller: the world waits
+    assert bundle and clock
+    assert "subscribes to the sensor topics: stepping" in sim.output()
+
+
 def test_in_lockstep_a_controller_late_by_less_than_the_lockstep_timeout_changes_nothing(
     procs: Processes, probe: TopicProbe, tmp_path: Path
 ) -> None:

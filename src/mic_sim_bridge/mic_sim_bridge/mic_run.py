@@ -523,7 +523,6 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 ],
                 sim_cpus,
             )
-            wait_for_recorder(node, run, deadline, scenario)
             mic_args = [
                 "-p",
                 f"scenario:={scenario_file}",
@@ -542,11 +541,15 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             # One sensor message per tick (/sim/sensors) instead of 3 + n_arms; and no first
             # command before the recorder is matched to mic_node's outputs (lockstep: no tick).
             mic_args += ["-p", "sensor_input:=sim_sensors", "-p", "wait_for_subscriber:=mic_record"]
+            # All three start together: the bridge sends no sensors before the recorder
+            # subscribes to them (start_after_subscriber), and mic_node no command before the
+            # recorder subscribes to its outputs (wait_for_subscriber), so none goes unrecorded.
             run.start(
                 "mic_node",
                 [executable("mic_controller", "mic_node"), "--ros-args", *mic_args],
                 mic_cpus,
             )
+            wait_for_recorder(node, run, deadline, scenario)
             progress = Progress(duration)
             sim_started = None
             # The recorder and the nodes' event threads become SCHED_BATCH once the commands

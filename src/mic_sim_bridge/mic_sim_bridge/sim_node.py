@@ -77,7 +77,7 @@ from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
-START_PATIENCE_S = 5.0  # real time, start_after_subscriber: warn once after waiting this long
+START_PATIENCE_S = 5.0  # start_after_subscriber: warn once after waiting this long
 # wait:=poll: how often the executor is spun for what is not a command (status, parameters).
 POLL_SPIN_PERIOD_S = 0.002
 SENT_TICKS = 256  # ticks whose send time is kept, for the sensor-to-command time of late answers
@@ -131,10 +131,10 @@ class SimNode(Node):
         self.start_after_subscriber = self._param(
             "start_after_subscriber",
             "",
-            "real time: the first step waits until the node of this name (e.g. mic_record) "
-            "subscribes to /joint_states, the wrist wrenches, /object/odom and "
-            "/sim/contact_wrench, and each of those publishers has matched it: no tick goes by "
-            "unrecorded (lockstep steps on the first command anyway); empty: step at once",
+            "the first sensors wait until the node of this name (e.g. mic_record) subscribes "
+            "to /joint_states, the wrist wrenches, /object/odom and /sim/contact_wrench, and "
+            "each of those publishers has matched it: no tick goes by unrecorded, in real time "
+            "nor in lockstep (where the controller answers only what it was sent); empty: at once",
         )
         if self.wait not in ("sleep", "poll"):
             raise StartupError(
@@ -588,8 +588,36 @@ class SensorImages:
         v.contact[:] = m.contact_wrench
 
 
+def wait_for_start_subscriber(node: SimNode, executor: Any, stop: Any) -> None:
+    """With ``start_after_subscriber``, until that node subscribes to the sensor topics (and
+    each publisher has matched it): no sensor message goes out before, so a recorder started
+    beside the controller misses no tick."""
+    if not node.start_after_subscriber:
+        return
+    separate = node._sensor_publishers[1:]  # the sensor topics, /sim/sensors apart
+    waiting_since = time.monotonic()
+    warned = False
+    while (
+        not stop.requested
+        and rclpy.utilities.ok()
+        and not subscriber_listens(node, separate, node.start_after_subscriber)
+    ):
+        executor.spin_once(timeout_sec=0.05)
+        if not warned and time.monotonic() - waiting_since > START_PATIENCE_S:
+            warned = True
+            node.get_logger().warning(
+                f"not stepping yet: waiting for node '{node.start_after_subscriber}' to "
+                "subscribe to the sensor topics (parameter start_after_subscriber)"
+            )
+    if not stop.requested:
+        node.get_logger().info(
+            f"{node.start_after_subscriber} subscribes to the sensor topics: stepping"
+        )
+
+
 def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
     """Publish, wait for the answering commands (or the watchdog), step; until the duration ends."""
+    wait_for_start_subscriber(node, executor, stop)
     started = False
     node.publish_sensors()
     node.publish_status()
@@ -644,26 +672,7 @@ def drain_commands(node: SimNode, executor: Any, limit: int = 64) -> None:
 def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     """Step on the wall clock at the control rate with the latest commands held."""
     period = node.period_ns * 1e-9
-    if node.start_after_subscriber:
-        separate = node._sensor_publishers[1:]  # the sensor topics, /sim/sensors apart
-        waiting_since = time.monotonic()
-        warned = False
-        while (
-            not stop.requested
-            and rclpy.utilities.ok()
-            and not subscriber_listens(node, separate, node.start_after_subscriber)
-        ):
-            executor.spin_once(timeout_sec=0.05)
-            if not warned and time.monotonic() - waiting_since > START_PATIENCE_S:
-                warned = True
-                node.get_logger().warning(
-                    f"not stepping yet: waiting for node '{node.start_after_subscriber}' to "
-                    "subscribe to the sensor topics (parameter start_after_subscriber)"
-                )
-        if not stop.requested:
-            node.get_logger().info(
-                f"{node.start_after_subscriber} subscribes to the sensor topics: stepping"
-            )
+    wait_for_start_subscriber(node, executor, stop)
     next_tick = time.monotonic()
     last_start = None
     node.publish_sensors()

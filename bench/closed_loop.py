@@ -372,6 +372,19 @@ def main() -> int:
                 print(
                     f"  {scenario:14s} sensor-to-command median / ping-pong median = {median / np.median(rtts):.2f} (target <= 1.5)"
                 )
+                # What the target leaves out: the controller computes between the two legs.
+                # mic_node's compute time (/mic/state, sensor sample in hand to command out)
+                # added to the ping-pong is the floor of a loop that does nothing else.
+                compute = results[f"loop_{scenario}"]["compute_median_s"]
+                if compute:
+                    floor = float(np.median(rtts)) + compute
+                    results[f"loop_{scenario}"]["latency_ratio_to_ping_pong_plus_compute"] = (
+                        median / floor
+                    )
+                    print(
+                        f"  {scenario:14s} sensor-to-command median / (ping-pong + mic_node compute "
+                        f"{1e3 * compute:.3f} ms) = {median / floor:.2f}"
+                    )
         if args.realtime_seconds > 0:
             key = "realtime"
             print(

@@ -112,6 +112,14 @@ def main() -> int:
             f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "
             f"{fmt(s.get('latency_ratio_to_ping_pong'))} | <= 1.5, p99 <= 2 ms |"
         )
+        if s.get("latency_ratio_to_ping_pong_plus_compute"):
+            floor_s = loop["ping_pong"]["median_s"] + s["compute_median_s"]
+            lines.append(
+                f"| the same latency against ping-pong + mic_node's compute, {scenario} | median "
+                f"{fmt(s.get('latency_median_s'), 1e3, 3)} ms | {fmt(floor_s, 1e3, 3)} ms (ping-pong "
+                f"{fmt(loop['ping_pong']['median_s'], 1e3, 3)} + compute median {fmt(s['compute_median_s'], 1e3, 3)}) | "
+                f"{fmt(s['latency_ratio_to_ping_pong_plus_compute'])} | - |"
+            )
         levers = [k for k in loop if k.startswith(f"loop_{scenario}_")]  # closed_loop.LEVERS
         for key in levers:
             b, lever = loop[key], key.removeprefix(f"loop_{scenario}_")

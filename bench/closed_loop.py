@@ -176,6 +176,11 @@ LEVERS = (
     ),
     ("clock", ("--clock-every", "1"), "/clock every tick (--clock-every 1)"),
     (
+        "separate_with_sensors",
+        ("--separate-topics", "with-sensors"),
+        "the separate sensor topics sent with /sim/sensors (--separate-topics with-sensors)",
+    ),
+    (
         "event_threads",
         ("--event-threads", "normal"),
         "the middleware's event threads of normal policy (--event-threads normal)",

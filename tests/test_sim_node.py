@@ -248,8 +248,10 @@ def test_sim_sensors_carries_each_ticks_separate_sensor_messages(
 def test_two_lockstep_runs_give_bitwise_identical_sensor_streams_whichever_way_the_bridge_waits(
     procs: Processes, probe: TopicProbe, tmp_path: Path
 ) -> None:
-    """The first run blocks in the executor (wait:=sleep), the second polls (wait:=poll):
-    how the bridge waits changes nothing of what it computes."""
+    """The first run blocks in the executor (wait:=sleep), the second polls (wait:=poll), the
+    third sends the separate topics once the command has come (separate_after_command, the
+    controller on /sim/sensors): how the bridge waits and when it sends the separate topics
+    change nothing of what it computes."""
     # Noise on: the seeded noise must repeat too.
     data = read_yaml((REPO / "config/scenarios/dual_arm_box.yaml").read_text())
     data["sensors"] = {
@@ -265,11 +267,17 @@ def test_two_lockstep_runs_give_bitwise_identical_sensor_streams_whichever_way_t
     raw_joints = probe.subscribe(topics.JOINT_STATES, JointState, raw=True)
     raw_odom = probe.subscribe(topics.OBJECT_ODOM, Odometry, raw=True)
     raw_wrench = probe.subscribe(topics.ft_wrench("left"), WrenchStamped, raw=True)
-    for wait in ("sleep", "poll"):
+    variants = (
+        ("wait:=sleep",),
+        ("wait:=poll",),
+        ("wait:=poll", "separate_after_command:=true"),
+    )
+    for params in variants:
         for store in (raw_joints, raw_odom, raw_wrench):
             store.clear()
-        sim = start_sim(procs, scenario, "max_ticks:=300", f"wait:={wait}", probe=probe)
-        echo = gravity_echo(procs, "dual_arm_box")
+        sim = start_sim(procs, scenario, "max_ticks:=300", *params, probe=probe)
+        bundle = ("--from-bundle",) if "separate_after_command:=true" in params else ()
+        echo = gravity_echo(procs, "dual_arm_box", *bundle)
 
         def reached_tick_300() -> bool:
             return all(
@@ -301,8 +309,8 @@ def test_two_lockstep_runs_give_bitwise_identical_sensor_streams_whichever_way_t
         )
     # The probe is a Python subscriber taking three topics from a loop that runs at ~1-3 kHz:
     # now and then it falls more than the bridge's history (100 samples) behind and misses
-    # one. What both runs delivered must be the same bytes, and that must be nearly all.
-    for first, second in zip(*streams, strict=True):
+    # one. What two runs delivered must be the same bytes, and that must be nearly all.
+    for first, second in (p for other in streams[1:] for p in zip(streams[0], other, strict=True)):
         common = sorted(first.keys() & second.keys())
         assert len(common) >= 295 and common[0] == 0.0 and common[-1] >= 0.3, (
             f"{len(first)} and {len(second)} ticks seen, {len(common)} in both"

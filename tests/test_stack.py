@@ -81,6 +81,22 @@ def test_mic_stops_smoothly_at_the_wall_while_oic_keeps_a_limit_cycle(
     assert oic["osc_freq_hz"] == pytest.approx(2.1, abs=0.2)
 
 
+def test_the_recorded_latency_is_the_bridges_own_when_the_separate_topics_follow_the_command(
+    paper_runs: dict[str, dict[str, Any]],
+) -> None:
+    """mic_run's bridge sends the separate sensor topics once the command has come
+    (--separate-topics after-command): the recorder's /joint_states no longer tell when the
+    sensors left, and mic_analyze reports the bridge's own measure from /sim/status."""
+    for metrics in paper_runs.values():
+        timing = metrics["timing"]
+        assert timing["latency_source"] == "/sim/status (the bridge's own measure)", timing
+        assert timing["latency_s"] == timing["bridge_latency_s"]
+        latency = timing["latency_s"]
+        assert latency["count"] >= 9990  # ticks 1..9999: tick 0 is the start-up handshake
+        assert 0.0 < latency["median"] <= latency["p99"] <= latency["max"]
+        assert timing["missed_ticks"] == 0  # every tick's /joint_states recorded all the same
+
+
 @pytest.fixture(scope="module")
 def dual_runs(tmp_path_factory: pytest.TempPathFactory) -> dict[str, dict[str, Any]]:
     out = tmp_path_factory.mktemp("dual_runs")

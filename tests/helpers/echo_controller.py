@@ -9,6 +9,7 @@ Usage: echo_controller.py ARM:N[,ARM:N...] [--effort VALUE] [--per-arm] [--gravi
   --pause-for   with --stop-after: resume answering after this many seconds of wall time
   --stall-at    before answering the tick after this many answered, sleep --stall-for seconds
                 (once): a controller that is late, not gone
+  --from-bundle read /sim/sensors (the joint states in it) instead of /joint_states
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from mic_controller import topics
-from mic_msgs.msg import EffortCommand
+from mic_msgs.msg import EffortCommand, SimSensors
 
 
 def main() -> int:
@@ -38,6 +39,9 @@ def main() -> int:
     parser.add_argument("--pause-for", type=float, default=0.0)
     parser.add_argument("--stall-at", type=int, default=0)
     parser.add_argument("--stall-for", type=float, default=0.0)
+    parser.add_argument(
+        "--from-bundle", action="store_true", help="read /sim/sensors instead of /joint_states"
+    )
     args = parser.parse_args()
     arms = [(a.split(":")[0], int(a.split(":")[1])) for a in args.arms.split(",")]
     models = []
@@ -94,7 +98,14 @@ def main() -> int:
             cmd.effort = np.concatenate(efforts).tolist()
             stamped.publish(cmd)
 
-    node.create_subscription(JointState, topics.JOINT_STATES, on_joints, qos)
+    if args.from_bundle:
+
+        def on_bundle(msg: SimSensors) -> None:
+            on_joints(msg.joint_states)
+
+        node.create_subscription(SimSensors, topics.SIM_SENSORS, on_bundle, qos)
+    else:
+        node.create_subscription(JointState, topics.JOINT_STATES, on_joints, qos)
     while not stop["now"]:
         rclpy.spin_once(node, timeout_sec=0.05)
     node.destroy_node()

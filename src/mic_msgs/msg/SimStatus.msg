@@ -21,3 +21,11 @@ float64 tick_jitter_max_s          # largest |period - nominal| [s]
 uint64 ticks_late                  # ticks that started more than one period late
 
 float64 step_wall_time_mean_s      # mean wall time of one tick's physics [s]
+
+# Sensor-to-command time as the bridge measures it, since the start: from the first message of
+# a tick's sensors going out to the bridge taking the command that answers them (tick 0, the
+# start-up handshake, not counted). Percentiles to within 2.5 us; 0 while count is 0.
+uint64 sensor_to_command_count
+float64 sensor_to_command_median_s
+float64 sensor_to_command_p99_s
+float64 sensor_to_command_max_s

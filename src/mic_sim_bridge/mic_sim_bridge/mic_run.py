@@ -322,6 +322,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "0.97-1.00x real time and a 0.62-0.65 ms median sensor-to-command time where 1 "
         "gives 0.95-0.96x and 0.72-0.73 ms",
     )
+    parser.add_argument(
+        "--separate-topics",
+        choices=("with-sensors", "after-command"),
+        default="after-command",
+        help="lockstep: when the bridge sends the separate sensor topics and /clock (which "
+        "the recorder takes; mic_node reads /sim/sensors): right after /sim/sensors, or once "
+        "the tick's command has come (sim_node's separate_after_command)",
+    )
     args = parser.parse_args(argv)
     if args.clock_every is None:
         args.clock_every = 1 if args.realtime else LOCKSTEP_CLOCK_EVERY
@@ -493,9 +501,13 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     mcap,
                     "--scenario",
                     scenario.name,
-                    # /sim/sensors repeats the separate sensor topics (recorded) tick by tick.
-                    "--exclude",
-                    f"^{topics.SIM_SENSORS}$",
+                    # /sim/sensors repeats the separate sensor topics (recorded) tick by tick;
+                    # when those go out after the command, it alone tells when the sensors did.
+                    *(
+                        ()
+                        if args.separate_topics == "after-command"
+                        else ("--exclude", f"^{topics.SIM_SENSORS}$")
+                    ),
                 ],
                 recorder_cpus,
             )
@@ -520,6 +532,8 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"timing_report:={out_dir / 'sim_timing.json'}",
                     "-p",
                     f"clock_period_ticks:={args.clock_every}",
+                    "-p",
+                    f"separate_after_command:={str(args.separate_topics == 'after-command').lower()}",
                 ],
                 sim_cpus,
             )

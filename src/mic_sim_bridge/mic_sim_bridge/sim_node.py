@@ -136,6 +136,15 @@ class SimNode(Node):
             "each of those publishers has matched it: no tick goes by unrecorded, in real time "
             "nor in lockstep (where the controller answers only what it was sent); empty: at once",
         )
+        self.separate_after_command = self._param(
+            "separate_after_command",
+            False,
+            "lockstep: send the separate sensor topics and /clock of a tick once its command "
+            "has come (or the watchdog stepped), not right after /sim/sensors: for a controller "
+            "that reads /sim/sensors alone, their delivery to the recorder then falls outside "
+            "the controller's compute. A controller on the separate topics would wait for them: "
+            "leave it false for one",
+        )
         if self.wait not in ("sleep", "poll"):
             raise StartupError(
                 f"sim_node: parameter 'wait' must be sleep or poll, got {self.wait!r}"
@@ -244,6 +253,7 @@ class SimNode(Node):
 
         self._last_error_wall: dict[str, float] = {}
         self._sensor_tick = -1
+        self._separate_sent_tick = -1
         self._sensors = SensorImages(self.joint_names, [a.name for a in self.scenario.arms])
         self._sensor_publishers = [  # in SensorImages.images order, /clock (the second) apart
             self.pub_sensors,
@@ -410,15 +420,26 @@ class SimNode(Node):
         if self._sent_tick[slot] != self.tick:  # a re-sent tick counts from its first sending
             self._sent_tick[slot], self._sent_at[slot] = self.tick, time.perf_counter()
         self.pub_sensors.publish(self._bundle_bytes)
+        self._published_wall = time.monotonic()
+        # Tick 0 (the start-up handshake, re-sent until a controller answers) goes out whole:
+        # what joins late sees every topic.
+        if not (self.separate_after_command and self.mode == "lockstep") or self.tick == 0:
+            self.publish_separate(again=True)
+
+    def publish_separate(self, again: bool = False) -> None:
+        """Publish this tick's separate sensor topics (and /clock when due), unless they have
+        gone out already and not ``again`` (a re-publication of the tick sends them again)."""
         if self._separate_pending is not None:
             self._sensor_bytes = self._sensors.fill_separate(self.now_ns(), self._separate_pending)
             self._separate_pending = None
+        elif not again and self._separate_sent_tick == self.tick:
+            return
+        self._separate_sent_tick = self.tick
         clock, *separate = self._sensor_bytes
         if self.tick % self.clock_period == 0:
             self.pub_clock.publish(clock)
         for publisher, data in zip(self._sensor_publishers[1:], separate, strict=True):
             publisher.publish(data)
-        self._published_wall = time.monotonic()
 
     def publish_status(self) -> None:
         msg = SimStatus()
@@ -440,6 +461,12 @@ class SimNode(Node):
         msg.ticks_late = self._late
         if self._step_times:
             msg.step_wall_time_mean_s = float(np.mean(self._step_times))
+        latency = self.sensor_to_command
+        if latency.count:
+            msg.sensor_to_command_count = latency.count
+            msg.sensor_to_command_median_s = latency.percentile(50) or 0.0
+            msg.sensor_to_command_p99_s = latency.percentile(99) or 0.0
+            msg.sensor_to_command_max_s = latency.max_s
         self._periods.clear()
         self._step_times.clear()
         self.pub_status.publish(msg)
@@ -650,8 +677,12 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
         node.report_watchdog(
             node.watchdog.update(now, now if answered else node.commands.newest_wall())
         )
+        if node.separate_after_command:
+            node.publish_separate()  # this tick's, before the world moves on
         node.step(node.commands.efforts() if answered else None)
         node.publish_sensors()
+    if node.separate_after_command:
+        node.publish_separate()  # the last tick's: the recording ends with it
 
 
 def drain_commands(node: SimNode, executor: Any, limit: int = 64) -> None:

@@ -98,6 +98,7 @@ class RunAnalyzer:
         self.estimator = ""
         self.status_scenario = ""
         self.status_last: dict[str, float] = {}
+        self.status_latency: dict[str, float] = {}  # the bridge's own sensor-to-command figures
         self.sim_jitter_max = math.nan
         self.js_stamp = Column(np.int64)
         self.js_log = Column(np.int64)
@@ -308,6 +309,12 @@ class RunAnalyzer:
         )
         if not self.status_scenario:
             self.status_scenario = str(d.decode(cb.data[-1])["scenario"])
+        bridge = [f"sensor_to_command_{k}" for k in ("count", "median_s", "p99_s", "max_s")]
+        try:  # a recording made before SimStatus carried them has not these fields
+            last = d.table(cb.data[-1:], bridge)
+        except KeyError:
+            return
+        self.status_latency = {k: float(last[k][-1]) for k in bridge}
 
     def _ft(self, arm: str, d: CdrDecoder, cb: ChannelBatch) -> None:
         tab = d.table(

@@ -13,8 +13,9 @@ Keys (all times [s], forces [N], errors [m] / [rad]; ``None`` where the run has 
 - ``estimator_error``: |f_c_hat - f_c| against the ground truth at the same stamps;
 - ``saturation``: ticks with a clipped effort, per joint, the bridge's clipped/rejected counts;
 - ``timing``: sensor-to-command latency (reception of the command minus reception of the
-  /joint_states with the same stamp), compute time, nominal period, missed ticks, wall-clock
-  jitter of /joint_states, the bridge's real-time jitter;
+  /joint_states with the same stamp; the bridge's own figure from /sim/status where the
+  /joint_states went out after the commands), the bridge's figure apart, compute time, nominal
+  period, missed ticks, wall-clock jitter of /joint_states, the bridge's real-time jitter;
 - ``messages``: per topic; ``problems``: what could not be analysed, and why.
 """
 
@@ -212,13 +213,37 @@ def _latency(a: RunAnalyzer) -> tuple[NDArray[np.float64], str | None]:
     return np.zeros(0), None
 
 
+def _bridge_latency(a: RunAnalyzer) -> dict[str, float | int | None] | None:
+    """The bridge's own sensor-to-command figures, from its last /sim/status (None if the
+    recording has none): count, median, p99, max [s] (no mean: the bridge does not send it)."""
+    b = a.status_latency
+    if not b or not b.get("sensor_to_command_count"):
+        return None
+    return {
+        "count": int(b["sensor_to_command_count"]),
+        "mean": None,
+        "median": _num(b["sensor_to_command_median_s"]),
+        "p99": _num(b["sensor_to_command_p99_s"]),
+        "max": _num(b["sensor_to_command_max_s"]),
+    }
+
+
 def _timing(a: RunAnalyzer) -> dict[str, Any]:
     latency, source = _latency(a)
+    bridge = _bridge_latency(a)
     missed, gaps, period_ns = m.missed_ticks(a.js_stamp.values)
     compute = a.signals.get("compute_time")
+    overall = _dist(latency)
+    if bridge is not None and not (overall["median"] or 0.0) > 0.0:
+        # The recording's /joint_states went out after the commands that answer them (the
+        # bridge's separate_after_command): the recorder saw no sensor leave before its
+        # command, and the bridge's own figure is the only measure there is.
+        overall, source = bridge, f"{topics.SIM_STATUS} (the bridge's own measure)"
+        latency = np.zeros(0)
     tenth = len(latency) // 10
     return {
-        "latency_s": _dist(latency),
+        "latency_s": overall,
+        "bridge_latency_s": bridge,
         # The first and the last tenth of the run: does the loop slow down as it goes?
         "latency_first_tenth_s": _dist(latency[:tenth]),
         "latency_last_tenth_s": _dist(latency[len(latency) - tenth :]),

@@ -176,9 +176,9 @@ LEVERS = (
     ),
     ("clock", ("--clock-every", "1"), "/clock every tick (--clock-every 1)"),
     (
-        "separate_with_sensors",
-        ("--separate-topics", "with-sensors"),
-        "the separate sensor topics sent with /sim/sensors (--separate-topics with-sensors)",
+        "separate_after_command",
+        ("--separate-topics", "after-command"),
+        "the separate sensor topics sent after the command (--separate-topics after-command)",
     ),
     (
         "event_threads",

@@ -127,7 +127,7 @@ def main() -> int:
                 lines.append(
                     f"| lever: {b.get('what', lever)}, {scenario} | {fmt(b.get('rtf'))}x, "
                     f"median {fmt(b.get('latency_median_s'), 1e3, 3)} ms, p99 {fmt(b.get('latency_p99_s'), 1e3, 3)} ms | "
-                    f"{fmt(s.get('rtf'))}x with mic_run's defaults | {fmt(s.get('rtf') / b['rtf'])} (default / lever off) | "
+                    f"{fmt(s.get('rtf'))}x with mic_run's defaults | {fmt(s.get('rtf') / b['rtf'])} (default / this) | "
                     "kept while > 1 |"
                 )
     rt = loop.get("realtime")

@@ -81,20 +81,43 @@ def test_mic_stops_smoothly_at_the_wall_while_oic_keeps_a_limit_cycle(
     assert oic["osc_freq_hz"] == pytest.approx(2.1, abs=0.2)
 
 
-def test_the_recorded_latency_is_the_bridges_own_when_the_separate_topics_follow_the_command(
+def test_the_recording_carries_the_bridges_own_sensor_to_command_figures(
     paper_runs: dict[str, dict[str, Any]],
 ) -> None:
-    """mic_run's bridge sends the separate sensor topics once the command has come
-    (--separate-topics after-command): the recorder's /joint_states no longer tell when the
-    sensors left, and mic_analyze reports the bridge's own measure from /sim/status."""
+    """/sim/status carries the bridge's sensor-to-command figures since the start; the
+    recorded latency (the recorder's reception of a command minus that of its tick's
+    /joint_states) stays the run's latency while the /joint_states go out first."""
     for metrics in paper_runs.values():
         timing = metrics["timing"]
-        assert timing["latency_source"] == "/sim/status (the bridge's own measure)", timing
-        assert timing["latency_s"] == timing["bridge_latency_s"]
-        latency = timing["latency_s"]
-        assert latency["count"] >= 9990  # ticks 1..9999: tick 0 is the start-up handshake
-        assert 0.0 < latency["median"] <= latency["p99"] <= latency["max"]
-        assert timing["missed_ticks"] == 0  # every tick's /joint_states recorded all the same
+        assert timing["latency_source"] == "/mic/effort_command", timing
+        bridge = timing["bridge_latency_s"]
+        assert bridge["count"] >= 9990  # ticks 1..9999: tick 0 is the start-up handshake
+        assert 0.0 < bridge["median"] <= bridge["p99"] <= bridge["max"]
+        assert timing["latency_s"]["median"] > 0.0
+
+
+def test_with_the_separate_topics_after_the_command_the_latency_is_the_bridges_own(
+    procs: Processes, tmp_path: Path
+) -> None:
+    """--separate-topics after-command: the bridge sends the separate sensor topics once the
+    command has come, so the recorder's /joint_states no longer tell when the sensors left,
+    and mic_analyze reports the bridge's own measure from /sim/status. Every tick recorded."""
+    metrics = mic_run(
+        procs,
+        tmp_path,
+        "paper_1dof",
+        "mic",
+        "--duration",
+        "1",
+        "--separate-topics",
+        "after-command",
+    )
+    timing = metrics["timing"]
+    assert timing["latency_source"] == "/sim/status (the bridge's own measure)", timing
+    assert timing["latency_s"] == timing["bridge_latency_s"]
+    assert timing["latency_s"]["count"] >= 990
+    assert 0.0 < timing["latency_s"]["median"] <= timing["latency_s"]["p99"]
+    assert timing["missed_ticks"] == 0
 
 
 @pytest.fixture(scope="module")

@@ -325,10 +325,14 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
     parser.add_argument(
         "--separate-topics",
         choices=("with-sensors", "after-command"),
-        default="after-command",
+        default="with-sensors",
         help="lockstep: when the bridge sends the separate sensor topics and /clock (which "
-        "the recorder takes; mic_node reads /sim/sensors): right after /sim/sensors, or once "
-        "the tick's command has come (sim_node's separate_after_command)",
+        "the recorder takes; mic_node reads /sim/sensors): right after /sim/sensors, while "
+        "mic_node computes, or once the tick's command has come (sim_node's "
+        "separate_after_command). Measured on 2 cores, 2026-12-17: after-command lowered the "
+        "sensor-to-command median in 10 of 11 interleaved pairs but not the real-time factor "
+        "(equal on a fast VM, lower on a loaded one: the publishes then lie on the bridge's "
+        "critical path); the recording's latency then comes from /sim/status",
     )
     args = parser.parse_args(argv)
     if args.clock_every is None:

@@ -330,9 +330,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "the recorder takes; mic_node reads /sim/sensors): right after /sim/sensors, while "
         "mic_node computes, or once the tick's command has come (sim_node's "
         "separate_after_command). Measured on 2 cores, 2026-12-17: after-command lowered the "
-        "sensor-to-command median in 10 of 11 interleaved pairs but not the real-time factor "
-        "(equal on a fast VM, lower on a loaded one: the publishes then lie on the bridge's "
-        "critical path); the recording's latency then comes from /sim/status",
+        "sensor-to-command median in all 10 interleaved pairs, and the real-time factor rose "
+        "in 6 of 7 pairs on a slow VM but fell on a loaded one (0.46x against 0.49x in 3 "
+        "pairs: the publishes then lie on the bridge's critical path); the recording's latency "
+        "then comes from /sim/status",
     )
     args = parser.parse_args(argv)
     if args.clock_every is None:
@@ -505,13 +506,11 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     mcap,
                     "--scenario",
                     scenario.name,
-                    # /sim/sensors repeats the separate sensor topics (recorded) tick by tick;
-                    # when those go out after the command, it alone tells when the sensors did.
-                    *(
-                        ()
-                        if args.separate_topics == "after-command"
-                        else ("--exclude", f"^{topics.SIM_SENSORS}$")
-                    ),
+                    # /sim/sensors repeats the separate sensor topics (recorded) tick by tick.
+                    # (With --separate-topics after-command the recording's latency comes from
+                    # /sim/status: recording /sim/sensors too gave the lever's gain back.)
+                    "--exclude",
+                    f"^{topics.SIM_SENSORS}$",
                 ],
                 recorder_cpus,
             )

@@ -49,9 +49,10 @@ typecheck: $(STAMP_BUILD)
 	@echo "== mypy"
 	@$(ENV) mypy
 
-test: setup lint typecheck
-	@echo "== pytest"
-	@$(ENV) python -m pytest $(PYTEST_ARGS)
+# mypy and pytest through tools/run_tests.py: with no PYTEST_ARGS the tests marked ros run in
+# the foreground while mypy and the other tests run alongside at nice 19 (see its docstring).
+test: setup lint
+	@$(ENV) python tools/run_tests.py $(PYTEST_ARGS)
 
 demo: setup
 	@$(ENV) python -m mic_sim_bridge.demo --out runs

@@ -1,4 +1,5 @@
-"""Shared helpers for the benchmarks: per-call timing, a figure-vs-floor table, JSON output.
+"""Shared helpers for the benchmarks: per-call timing, a figure-vs-floor table, JSON output,
+and the CPU time the hypervisor took from this machine meanwhile (steal).
 
 Every benchmark measures its figure and a floor in the same run, on the same machine, and
 reports the ratio: absolute wall-clock times on shared machines are noise, ratios are not.
@@ -14,6 +15,44 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 import numpy as np
+
+PROC_STAT = Path("/proc/stat")
+
+
+@dataclass(frozen=True)
+class CpuTimes:
+    """The machine's CPU time so far, all CPUs together, in clock ticks (/proc/stat, ``cpu``
+    line): ``steal`` is the time a virtual CPU was ready to run while the hypervisor ran
+    something else. On this VM it moves from ~0 to a third of the CPU time within an hour,
+    and with it every wall-clock figure: a run with more than a few percent of steal measured
+    the host's load as much as the code."""
+
+    steal: int
+    total: int
+
+    @classmethod
+    def now(cls) -> CpuTimes | None:
+        """The counters now, or None where /proc/stat has no steal column (not Linux)."""
+        try:
+            fields = PROC_STAT.read_text().split("\n", 1)[0].split()
+        except OSError:
+            return None
+        if fields[0] != "cpu" or len(fields) < 9:
+            return None
+        # user nice system idle iowait irq softirq steal [guest guest_nice: inside user]
+        ticks = [int(v) for v in fields[1:9]]
+        return cls(steal=ticks[7], total=sum(ticks))
+
+    def steal_fraction_until(self, later: CpuTimes | None) -> float | None:
+        """The share of the CPU time between ``self`` and ``later`` that was stolen."""
+        if later is None or later.total <= self.total:
+            return None
+        return (later.steal - self.steal) / (later.total - self.total)
+
+
+def steal_since(before: CpuTimes | None) -> float | None:
+    """The stolen share of the CPU time since ``before`` (None if unknown)."""
+    return None if before is None else before.steal_fraction_until(CpuTimes.now())
 
 
 @dataclass(frozen=True)

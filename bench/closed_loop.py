@@ -31,9 +31,10 @@ import sys
 import tempfile
 import time
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
+from _bench_common import CpuTimes, steal_since
 
 HERE = Path(__file__).resolve().parent
 
@@ -190,13 +191,22 @@ UNPLACED = ("--cpu-placement", "none")
 RSS_BASELINE_S = 10  # the real-time run's memory growth is counted from this sample on
 
 
-def mic_run(
-    scenario: str, seconds: float, out: Path, *extra: str
-) -> tuple[float, dict[str, Any], dict[str, list[int]]]:
-    """Run the full loop; its real-time factor, its metrics, and the RSS [kB] of each child over time."""
+class LoopRun(NamedTuple):
+    """One mic_run: its real-time factor, its metrics (mic_analyze), the RSS [kB] of each
+    child over time (1 Hz), and the stolen share of the machine's CPU time meanwhile."""
+
+    rtf: float
+    metrics: dict[str, Any]
+    rss: dict[str, list[int]]
+    steal: float | None
+
+
+def mic_run(scenario: str, seconds: float, out: Path, *extra: str) -> LoopRun:
+    """Run the full loop through mic_run (see LoopRun)."""
     log = out.parent / f"{out.name}.mic_run.log"
     out.parent.mkdir(parents=True, exist_ok=True)
     cmd = [exe("mic_sim_bridge", "mic_run"), "--scenario", scenario, "--duration", str(seconds)]
+    cpu = CpuTimes.now()
     with log.open("wb") as handle:
         proc = subprocess.Popen(
             [*cmd, "--out", str(out), *extra], stdout=handle, stderr=subprocess.STDOUT
@@ -206,6 +216,7 @@ def mic_run(
             for name, kb in _children(proc.pid):
                 rss.setdefault(name, []).append(kb)
             time.sleep(1.0)
+    steal = steal_since(cpu)
     text = log.read_text(errors="replace")
     if proc.returncode != 0:
         raise RuntimeError(f"mic_run failed:\n{text[-3000:]}")
@@ -213,7 +224,11 @@ def mic_run(
     rtf = float(match.group(1)) if match else float("nan")
     metrics_file = next(out.glob("*/metrics.json"), None)
     metrics = json.loads(metrics_file.read_text()) if metrics_file else {}
-    return rtf, metrics, rss
+    return LoopRun(rtf, metrics, rss, steal)
+
+
+def pct(fraction: float | None) -> str:
+    return "-" if fraction is None else f"{100 * fraction:.1f} %"
 
 
 def _children(pid: int) -> list[tuple[str, int]]:
@@ -319,7 +334,8 @@ def main() -> int:
     with tempfile.TemporaryDirectory() as tmp:
         for scenario in ("paper_1dof", "dual_arm_box"):
             out = Path(tmp) / scenario
-            rtf, metrics, _ = mic_run(scenario, args.seconds, out)
+            run = mic_run(scenario, args.seconds, out)
+            rtf, metrics = run.rtf, run.metrics
             floor = inprocess_rtf(scenario, args.seconds)
             recorded = metrics.get("timing", {}).get("latency_s", {})
             latency = sim_report(out).get("sensor_to_command_s", {})
@@ -337,26 +353,31 @@ def main() -> int:
                 .get("median"),
                 "missed_ticks": metrics.get("timing", {}).get("missed_ticks"),
                 "messages": metrics.get("messages"),
+                "cpu_steal_fraction": run.steal,
             }
             print(
                 f"  {scenario:14s} loop {rtf:5.2f}x   one process {floor:5.2f}x   ratio {rtf / floor:.2f}   "
                 f"sensor-to-command at the bridge median {ms(latency.get('p50'))} ms, "
-                f"p99 {ms(latency.get('p99'))} ms (recorded: median {ms(recorded.get('median'))} ms)"
+                f"p99 {ms(latency.get('p99'))} ms (recorded: median {ms(recorded.get('median'))} ms), "
+                f"steal {pct(run.steal)}"
             )
             # The levers mic_run pulls by default, each measured in the same run turned off.
             for lever, lever_args, what in LEVERS:
                 other = Path(tmp) / f"{scenario}_{lever}"
-                rtf_other, _, _ = mic_run(scenario, args.seconds, other, *lever_args)
+                run_other = mic_run(scenario, args.seconds, other, *lever_args)
+                rtf_other = run_other.rtf
                 latency_other = sim_report(other).get("sensor_to_command_s", {})
                 results[f"loop_{scenario}_{lever}"] = {
                     "rtf": rtf_other,
                     "latency_median_s": latency_other.get("p50"),
                     "latency_p99_s": latency_other.get("p99"),
                     "what": what,
+                    "cpu_steal_fraction": run_other.steal,
                 }
                 print(
                     f"  {scenario:14s} the same with {what}: {rtf_other:5.2f}x, sensor-to-command "
-                    f"median {ms(latency_other.get('p50'))} ms, p99 {ms(latency_other.get('p99'))} ms"
+                    f"median {ms(latency_other.get('p50'))} ms, p99 {ms(latency_other.get('p99'))} ms, "
+                    f"steal {pct(run_other.steal)}"
                 )
         size = joint_state_size(14)
         rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
@@ -396,7 +417,8 @@ def main() -> int:
                 f"== real-time mode, dual_arm_box, {args.realtime_seconds:g} s, normal scheduling"
             )
             out = Path(tmp) / key
-            _, metrics, rss = mic_run("dual_arm_box", args.realtime_seconds, out, "--realtime")
+            run = mic_run("dual_arm_box", args.realtime_seconds, out, "--realtime")
+            metrics, rss = run.metrics, run.rss
             report = sim_report(out)
             # From 10 s in (samples at 1 Hz): before that the nodes may still be starting up
             # (imports, numba's cache) on this VM, and a baseline taken at 2 s counted start-up
@@ -414,17 +436,21 @@ def main() -> int:
                 "commands_recorded": messages.get("/mic/effort_command"),
                 "rss_growth_mb": growth,
                 "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
+                "cpu_steal_fraction": run.steal,
             }
             print_realtime(report)
             # mic_run's placement in real time, turned off in the same run.
             other = Path(tmp) / f"{key}_unplaced"
-            mic_run("dual_arm_box", args.realtime_seconds, other, "--realtime", *UNPLACED)
+            run_unplaced = mic_run(
+                "dual_arm_box", args.realtime_seconds, other, "--realtime", *UNPLACED
+            )
             unplaced = sim_report(other)
             results[f"{key}_unplaced"] = {
                 "what": "the processes unplaced (--cpu-placement none)",
                 **{
                     k: unplaced.get(k) for k in ("ticks", "ticks_late", "late_fraction", "jitter_s")
                 },
+                "cpu_steal_fraction": run_unplaced.steal,
             }
             print(
                 f"  the same with the processes unplaced (--cpu-placement none): "

@@ -15,15 +15,25 @@ import time
 from pathlib import Path
 from typing import Any
 
+from _bench_common import CpuTimes, steal_since
+
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
 
 
 def run(script: str, out: Path, *args: str) -> dict[str, Any]:
+    """Run one benchmark script; its JSON, with the stolen share of the CPU time added."""
     print(f"\n##### {script} {' '.join(args)}", flush=True)
+    cpu = CpuTimes.now()
     subprocess.run([sys.executable, str(HERE / script), "--json", str(out), *args], check=True)
     data: dict[str, Any] = json.loads(out.read_text())
+    data["cpu_steal_fraction"] = steal_since(cpu)
+    out.write_text(json.dumps(data, indent=2) + "\n")
     return data
+
+
+def pct(fraction: float | None) -> str:
+    return "-" if fraction is None else f"{100 * fraction:.1f} %"
 
 
 def fmt(value: Any, scale: float = 1.0, digits: int = 2) -> str:
@@ -80,6 +90,13 @@ def main() -> int:
         "",
         "Each figure is measured next to its floor in the same run; ratios are what to compare.",
         "",
+        "CPU time stolen by the hypervisor (/proc/stat) while each benchmark ran: "
+        f"controller_step {pct(step.get('cpu_steal_fraction'))}, "
+        f"analysis {pct(analysis.get('cpu_steal_fraction'))}, "
+        f"closed_loop {pct(loop.get('cpu_steal_fraction'))} (each closed-loop run's own in its "
+        "row). Steal slows the figure and its floor alike only if it falls on both evenly: "
+        "rows from a run with more than a few percent are weaker evidence.",
+        "",
         "| target | figure | floor | ratio | target ratio |",
         "|---|---|---|---|---|",
     ]
@@ -104,7 +121,7 @@ def main() -> int:
     for scenario, target in (("paper_1dof", "RTF >= 3 (aim)"), ("dual_arm_box", "RTF >= 1, aim 2")):
         s = loop.get(f"loop_{scenario}", {})
         lines.append(
-            f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x | {fmt(s.get('floor_rtf'))}x (one process) | "
+            f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x (steal {pct(s.get('cpu_steal_fraction'))}) | {fmt(s.get('floor_rtf'))}x (one process) | "
             f"{fmt(s.get('ratio'))} | {target} |"
         )
         lines.append(
@@ -125,7 +142,7 @@ def main() -> int:
             b, lever = loop[key], key.removeprefix(f"loop_{scenario}_")
             if b.get("rtf") and s.get("rtf"):
                 lines.append(
-                    f"| lever: {b.get('what', lever)}, {scenario} | {fmt(b.get('rtf'))}x, "
+                    f"| lever: {b.get('what', lever)}, {scenario} | {fmt(b.get('rtf'))}x (steal {pct(b.get('cpu_steal_fraction'))}), "
                     f"median {fmt(b.get('latency_median_s'), 1e3, 3)} ms, p99 {fmt(b.get('latency_p99_s'), 1e3, 3)} ms | "
                     f"{fmt(s.get('rtf'))}x with mic_run's defaults | {fmt(s.get('rtf') / b['rtf'])} (default / this) | "
                     "kept while > 1 |"
@@ -136,13 +153,13 @@ def main() -> int:
         lines.append(
             f"| real-time mode, dual_arm_box, normal scheduling | {rt['ticks_late']} of {rt['ticks']} ticks late "
             f"({fmt(100 * rt['late_fraction'])} %), tick jitter p99 {fmt(j.get('p99'), 1e3, 3)} ms, "
-            f"max {fmt(j.get('max'), 1e3)} ms | - | - | <= 1 % late, p99 <= 1 ms |"
+            f"max {fmt(j.get('max'), 1e3)} ms (steal {pct(rt.get('cpu_steal_fraction'))}) | - | - | <= 1 % late, p99 <= 1 ms |"
         )
         off = loop.get("realtime_unplaced", {})
         if off.get("ticks"):
             lines.append(
                 f"| lever: {off.get('what')}, real-time mode | {off.get('ticks_late')} of {off['ticks']} ticks late "
-                f"({fmt(100 * (off.get('late_fraction') or 0.0))} %) | {fmt(100 * rt['late_fraction'])} % with mic_run's "
+                f"({fmt(100 * (off.get('late_fraction') or 0.0))} %, steal {pct(off.get('cpu_steal_fraction'))}) | {fmt(100 * rt['late_fraction'])} % with mic_run's "
                 f"placement | - | kept while fewer late |"
             )
         lat = rt.get("sensor_to_command_s", {})

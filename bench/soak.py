@@ -27,9 +27,8 @@ def main() -> int:
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory() as tmp:
-        rtf, metrics, rss = mic_run(
-            args.scenario, args.seconds, Path(tmp) / "soak", "--law", args.law
-        )
+        run = mic_run(args.scenario, args.seconds, Path(tmp) / "soak", "--law", args.law)
+        rtf, metrics, rss = run.rtf, run.metrics, run.rss
         bridge = sim_report(Path(tmp) / "soak").get("sensor_to_command_s", {})
     warm = 5  # samples (s) of start-up before the baseline
     growth = {n: (v[-1] - v[min(warm, len(v) - 1)]) / 1024 for n, v in rss.items() if v}
@@ -41,6 +40,7 @@ def main() -> int:
         "scenario": args.scenario,
         "sim_seconds": args.seconds,
         "rtf": rtf,
+        "cpu_steal_fraction": run.steal,
         "rss_growth_mb": growth,
         "rss_mb_end": {n: v[-1] / 1024 for n, v in rss.items() if v},
         "ticks": ticks,
@@ -52,7 +52,11 @@ def main() -> int:
         "latency_first_tenth_s": timing.get("latency_first_tenth_s"),
         "latency_last_tenth_s": timing.get("latency_last_tenth_s"),
     }
-    print(f"soak: {args.scenario}/{args.law}, {args.seconds:g} s sim at {rtf:.2f}x real time")
+    steal = "-" if run.steal is None else f"{100 * run.steal:.1f} %"
+    print(
+        f"soak: {args.scenario}/{args.law}, {args.seconds:g} s sim at {rtf:.2f}x real time "
+        f"(CPU time stolen by the hypervisor meanwhile: {steal})"
+    )
     print(
         "  resident memory growth [MB]: "
         + ", ".join(f"{n} {g:+.1f}" for n, g in growth.items())

@@ -41,21 +41,31 @@ def pytest_report_header(config: pytest.Config) -> str:
     return f"ROS_DOMAIN_ID={os.environ.get('ROS_DOMAIN_ID')} (private to this test session)"
 
 
+def _uses_dds(item: pytest.Item) -> bool:
+    """Whether a test is marked ``ros`` (it starts DDS participants): only those are checked
+    for Fast DDS shared-memory leftovers. tools/run_tests.py runs the other tests in a second
+    session alongside the ros ones, where a dead node's files of the ros session could
+    otherwise be taken for this session's."""
+    return item.get_closest_marker("ros") is not None
+
+
 @pytest.fixture
-def procs(tmp_path: Path) -> Iterator[Processes]:
+def procs(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Processes]:
     """Start processes with ``procs.start(...)``; all are ended when the test ends.
 
     The test then errors if one of them had to be SIGKILLed at the end (it did not exit on
-    SIGINT) or if one of its processes died leaving Fast DDS shared memory in /dev/shm: the
-    session-wide check below would see the leftovers too, but could not say which test."""
-    before = fastdds_shm_files()
+    SIGINT) or, for a test marked ``ros``, if one of its processes died leaving Fast DDS
+    shared memory in /dev/shm: the session-wide check below would see the leftovers too, but
+    could not say which test."""
+    dds = _uses_dds(request.node)
+    before = fastdds_shm_files() if dds else set()
     manager = Processes(tmp_path)
     try:
         yield manager
     finally:
         manager.stop_all()
         killed = manager.killed
-        leaked = dead_shared_memory(before)
+        leaked = dead_shared_memory(before) if dds else []
         problems = []
         if killed:
             problems.append(
@@ -84,7 +94,11 @@ def rclpy_context() -> Iterator[Context]:
 
 @pytest.fixture(scope="session", autouse=True)
 def no_leftover_shared_memory(request: pytest.FixtureRequest) -> Iterator[None]:
-    """The suite's processes leave no Fast DDS shared-memory files in /dev/shm."""
+    """The suite's processes leave no Fast DDS shared-memory files in /dev/shm (checked in a
+    session that holds a test marked ``ros``: see _uses_dds)."""
+    if not any(_uses_dds(item) for item in request.session.items):
+        yield
+        return
     before = fastdds_shm_files()
     yield
     # The test process's own rclpy context is shut down by now (fixture order: it was

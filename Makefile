@@ -21,10 +21,14 @@ PYTEST_ARGS ?=
 help:
 	@echo "make demo | make test | make setup | make bench | make lock | make clean"
 
+# pip installs uv (its hashed line of requirements.lock), uv installs the rest: 0.5 min where
+# pip took 1.9 min for the 1.5 GB. Copies, not hard links to uv's cache: fix_ros_wheels.py
+# rewrites files in place. Bytecode compiled now: tools/env.sh sets PYTHONDONTWRITEBYTECODE.
 $(STAMP_VENV): requirements.lock tools/fix_ros_wheels.py
 	@echo "== venv: $(VENV) from requirements.lock"
 	@test -x $(VPY) || $(PYTHON) -m venv $(VENV)
-	@$(VPY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r requirements.lock 2>&1 | { grep -v "is ignored: it is neither a file nor a directory" || true; }
+	@grep -A1 '^uv==' requirements.lock | $(VPY) -m pip install --quiet --disable-pip-version-check --require-hashes --no-deps -r /dev/stdin 2>&1 | { grep -v "is ignored: it is neither a file nor a directory" || true; }
+	@$(VENV)/bin/uv pip install --quiet --python $(VPY) --require-hashes --no-deps --compile-bytecode --link-mode=copy -r requirements.lock
 	@$(VPY) tools/fix_ros_wheels.py
 	@touch $@
 

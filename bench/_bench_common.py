@@ -10,6 +10,7 @@ from __future__ import annotations
 import json
 import platform
 import sys
+import time
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -48,6 +49,36 @@ class CpuTimes:
         if later is None or later.total <= self.total:
             return None
         return (later.steal - self.steal) / (later.total - self.total)
+
+
+def _probe_snippet() -> float:
+    """A few lines of Python and numpy, like a tick's glue."""
+    a = np.arange(6.0)
+    b = a * 2.0
+    d = {"x": a, "y": b}
+    return sum(float(v[0]) for v in d.values()) + len([i * i for i in range(20)])
+
+
+def cache_probe(calls: int = 1000) -> dict[str, float]:
+    """How much slower code runs when something else ran just before it, on this machine now:
+    the median time [us] of a small snippet back to back and after 1 ms of busy loop (which
+    touches almost nothing), and their ratio. On this VM the ratio moves between ~1.5 and ~4
+    within a day (the caches are lost to something outside the VM), and with it every
+    figure of the closed loop, where each tick starts after ~1 ms of other work."""
+    clock = time.perf_counter_ns
+    samples: dict[str, list[int]] = {"back_to_back": [], "after_1ms_busy": []}
+    for _ in range(calls):
+        for name, samples_of in samples.items():
+            if name == "after_1ms_busy":
+                end = time.perf_counter() + 1e-3
+                while time.perf_counter() < end:
+                    pass
+            start = clock()
+            _probe_snippet()
+            samples_of.append(clock() - start)
+    hot = float(np.median(samples["back_to_back"])) / 1e3
+    cold = float(np.median(samples["after_1ms_busy"])) / 1e3
+    return {"back_to_back_us": hot, "after_1ms_busy_us": cold, "ratio": cold / hot}
 
 
 def steal_since(before: CpuTimes | None) -> float | None:

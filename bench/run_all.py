@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _bench_common import CpuTimes, steal_since
+from _bench_common import CpuTimes, cache_probe, steal_since
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -42,6 +42,23 @@ def fmt(value: Any, scale: float = 1.0, digits: int = 2) -> str:
     return f"{value * scale:.{digits}f}"
 
 
+def cache_probe_lines(probes: list[dict[str, float]]) -> list[str]:
+    """The summary's sentence on _bench_common.cache_probe, at the start and end of the run."""
+    if not probes:
+        return []
+    told = "; ".join(
+        f"{when}: {p['back_to_back_us']:.1f} us back to back, {p['after_1ms_busy_us']:.1f} us "
+        f"after 1 ms of busy loop ({p['ratio']:.1f}x)"
+        for when, p in zip(("at the start", "at the end"), probes, strict=False)
+    )
+    return [
+        f"How cold a tick starts on this machine (a few lines of Python and numpy): {told}. "
+        "Every tick of the closed loop starts after ~1 ms of other work, so its figures move "
+        "with this ratio as much as with the code.",
+        "",
+    ]
+
+
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--quick", action="store_true")
@@ -54,6 +71,7 @@ def main() -> int:
     RESULTS.mkdir(exist_ok=True)
     started = time.monotonic()
     quick = args.quick
+    probes = [] if args.summary_only else [cache_probe()]
     if args.summary_only:
         step, analysis, loop = (
             json.loads((RESULTS / f"{name}.json").read_text())
@@ -83,7 +101,9 @@ def main() -> int:
             "5" if quick else "60",
         )
         total_s = time.monotonic() - started
+        probes.append(cache_probe())
         loop["total_benchmark_s"] = total_s  # for a later --summary-only
+        loop["cache_probe"] = probes  # at the start and at the end
         (RESULTS / "closed_loop.json").write_text(json.dumps(loop, indent=2) + "\n")
     lines = [
         "# Benchmarks (one run of `make bench` on this machine)",
@@ -97,6 +117,7 @@ def main() -> int:
         "row). Steal slows the figure and its floor alike only if it falls on both evenly: "
         "rows from a run with more than a few percent are weaker evidence.",
         "",
+        *cache_probe_lines(loop.get("cache_probe", [])),
         "| target | figure | floor | ratio | target ratio |",
         "|---|---|---|---|---|",
     ]

@@ -49,6 +49,23 @@ def _uses_dds(item: pytest.Item) -> bool:
     return item.get_closest_marker("ros") is not None
 
 
+# Fixtures that create DDS participants in the test process: a test using one must be marked
+# ros (it runs in the foreground lane of tools/run_tests.py, and is checked for leftovers).
+DDS_FIXTURES = frozenset({"probe", "rclpy_context"})
+
+
+def pytest_collection_modifyitems(items: list[pytest.Item]) -> None:
+    unmarked = [
+        item.nodeid
+        for item in items
+        if DDS_FIXTURES & set(getattr(item, "fixturenames", ())) and not _uses_dds(item)
+    ]
+    if unmarked:
+        raise pytest.UsageError(
+            f"tests using {', '.join(sorted(DDS_FIXTURES))} must be marked ros: {unmarked}"
+        )
+
+
 @pytest.fixture
 def procs(tmp_path: Path, request: pytest.FixtureRequest) -> Iterator[Processes]:
     """Start processes with ``procs.start(...)``; all are ended when the test ends.

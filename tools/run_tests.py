@@ -23,8 +23,10 @@ with exactly those arguments, as ``python -m pytest ARGS`` would.
 
 from __future__ import annotations
 
+import contextlib
 import os
 import shlex
+import signal
 import subprocess
 import sys
 import tempfile
@@ -49,16 +51,30 @@ class Counts:
 
     @classmethod
     def from_junit(cls, path: Path) -> Counts:
+        """A test counts once: failed if its call or set-up or teardown failed (a failure or
+        error element), skipped if skipped or xfailed. No file: nothing ran (the session's exit
+        status tells why); an unreadable one (pytest killed while writing it): one failure."""
         if not path.exists():
             return cls()
-        root = ET.parse(path).getroot()
-        suites = [root] if root.tag == "testsuite" else list(root.iter("testsuite"))
-        total = failed = skipped = 0
-        for suite in suites:
-            total += int(suite.get("tests", 0))
-            failed += int(suite.get("failures", 0)) + int(suite.get("errors", 0))
-            skipped += int(suite.get("skipped", 0))
-        return cls(total - failed - skipped, failed, skipped)
+        try:
+            root = ET.parse(path).getroot()
+        except ET.ParseError as exc:
+            print(f"run_tests: {path.name} is not readable JUnit XML ({exc}): counted as a failure")
+            return cls(failed=1)
+        # pytest writes a test whose teardown errors after a failed call as two elements.
+        tests: dict[tuple[str | None, str | None], set[str]] = {}
+        for case in root.iter("testcase"):
+            key = (case.get("classname"), case.get("name"))
+            tests.setdefault(key, set()).update(child.tag for child in case)
+        counts = cls()
+        for outcomes in tests.values():
+            if outcomes & {"failure", "error"}:
+                counts.failed += 1
+            elif "skipped" in outcomes:
+                counts.skipped += 1
+            else:
+                counts.passed += 1
+        return counts
 
     def __add__(self, other: Counts) -> Counts:
         return Counts(
@@ -74,13 +90,37 @@ def _pytest(args: list[str], junit: Path) -> list[str]:
     return [sys.executable, "-m", "pytest", *args, f"--junitxml={junit}"]
 
 
-def run_serial(pytest_args: list[str]) -> int:
+def closing_line(counts: Counts, extra_failures: int) -> int:
+    """Print the suite's last line (the plain "N passed, N failed" CI reads); the exit status."""
+    failures = counts.failed + extra_failures
+    print(f"suite: {counts.passed} passed, {failures} failed")
+    return 1 if failures else 0
+
+
+def run_serial(pytest_args: list[str], work: Path) -> int:
     """mypy, then one pytest session with the given arguments."""
     print("== mypy", flush=True)
     mypy = subprocess.run(["mypy"], cwd=REPO, check=False)
     print("== pytest", flush=True)
-    tests = subprocess.run([sys.executable, "-m", "pytest", *pytest_args], cwd=REPO, check=False)
-    return mypy.returncode or tests.returncode
+    junit = work / "tests.xml"
+    tests = subprocess.run(_pytest(pytest_args, junit), cwd=REPO, check=False)
+    counts = Counts.from_junit(junit)
+    # A failure the JUnit counts do not show (no test selected, a usage error) counts as one.
+    hidden = tests.returncode != 0 and counts.failed == 0
+    return closing_line(counts, int(mypy.returncode != 0) + int(hidden))
+
+
+def _stop_group(proc: subprocess.Popen[bytes]) -> None:
+    """End a process started in a session of its own, with everything it started."""
+    if proc.poll() is None:
+        with contextlib.suppress(ProcessLookupError):
+            os.killpg(proc.pid, signal.SIGTERM)
+        try:
+            proc.wait(timeout=30)
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.wait()
 
 
 def run_split(work: Path) -> int:
@@ -102,6 +142,7 @@ def run_split(work: Path) -> int:
             stdout=log,
             stderr=subprocess.STDOUT,
             stdin=subprocess.DEVNULL,
+            start_new_session=True,  # ended as a group (mypy, pytest) if this runner stops
             preexec_fn=_lowest_priority,  # noqa: PLW1509 - nice only, before exec
         )
         try:
@@ -116,11 +157,11 @@ def run_split(work: Path) -> int:
                 print("== waiting for the background session", flush=True)
             background.wait()
         finally:
-            if background.poll() is None:
-                background.terminate()
-                background.wait()
+            _stop_group(background)  # only if this runner is stopping early
+            # Its output, whatever happened (also when this runner is interrupted).
+            sys.stdout.write(bg_log.read_text(errors="replace"))
+            sys.stdout.flush()
     total_s = time.monotonic() - start
-    sys.stdout.write(bg_log.read_text(errors="replace"))
     ros, rest = Counts.from_junit(junit_ros), Counts.from_junit(junit_rest)
     both = ros + rest
     print(
@@ -134,21 +175,18 @@ def run_split(work: Path) -> int:
         print("mypy failed: its output is above, under '== mypy'")
     # A failure the JUnit counts do not show (a session that could not start, a usage error)
     # counts as one; a selection with no test is none (the other session ran the tests).
-    failures = both.failed + mypy_failed
+    extra = int(mypy_failed)
     for code, counts in ((foreground.returncode, ros), (background.returncode, rest)):
         if code not in (0, NO_TESTS_COLLECTED, MYPY_FAILED) and counts.failed == 0:
-            failures += 1
+            extra += 1
     if both.passed == 0:
-        failures += 1
-    print(f"suite: {both.passed} passed, {failures} failed")
-    return 1 if failures else 0
+        extra += 1
+    return closing_line(both, extra)
 
 
 def main(argv: list[str]) -> int:
-    if argv:
-        return run_serial(argv)
     with tempfile.TemporaryDirectory(prefix="mic_tests_") as work:
-        return run_split(Path(work))
+        return run_serial(argv, Path(work)) if argv else run_split(Path(work))
 
 
 if __name__ == "__main__":

@@ -81,6 +81,11 @@ def cache_probe(calls: int = 1000) -> dict[str, float]:
     return {"back_to_back_us": hot, "after_1ms_busy_us": cold, "ratio": cold / hot}
 
 
+def pct(fraction: float | None) -> str:
+    """A fraction as a percentage for the summaries ("-" if unknown)."""
+    return "-" if fraction is None else f"{100 * fraction:.1f} %"
+
+
 def steal_since(before: CpuTimes | None) -> float | None:
     """The stolen share of the CPU time since ``before`` (None if unknown)."""
     return None if before is None else before.steal_fraction_until(CpuTimes.now())

@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any, NamedTuple
 
 import numpy as np
-from _bench_common import CpuTimes, steal_since
+from _bench_common import CpuTimes, pct, steal_since
 
 HERE = Path(__file__).resolve().parent
 
@@ -225,10 +225,6 @@ def mic_run(scenario: str, seconds: float, out: Path, *extra: str) -> LoopRun:
     metrics_file = next(out.glob("*/metrics.json"), None)
     metrics = json.loads(metrics_file.read_text()) if metrics_file else {}
     return LoopRun(rtf, metrics, rss, steal)
-
-
-def pct(fraction: float | None) -> str:
-    return "-" if fraction is None else f"{100 * fraction:.1f} %"
 
 
 def _children(pid: int) -> list[tuple[str, int]]:

@@ -15,7 +15,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from _bench_common import CpuTimes, cache_probe, steal_since
+from _bench_common import CpuTimes, cache_probe, pct, steal_since
 
 HERE = Path(__file__).resolve().parent
 RESULTS = HERE / "results"
@@ -30,10 +30,6 @@ def run(script: str, out: Path, *args: str) -> dict[str, Any]:
     data["cpu_steal_fraction"] = steal_since(cpu)
     out.write_text(json.dumps(data, indent=2) + "\n")
     return data
-
-
-def pct(fraction: float | None) -> str:
-    return "-" if fraction is None else f"{100 * fraction:.1f} %"
 
 
 def fmt(value: Any, scale: float = 1.0, digits: int = 2) -> str:

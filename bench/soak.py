@@ -16,6 +16,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from _bench_common import pct
 from closed_loop import mic_run, sim_report
 
 
@@ -52,10 +53,9 @@ def main() -> int:
         "latency_first_tenth_s": timing.get("latency_first_tenth_s"),
         "latency_last_tenth_s": timing.get("latency_last_tenth_s"),
     }
-    steal = "-" if run.steal is None else f"{100 * run.steal:.1f} %"
     print(
         f"soak: {args.scenario}/{args.law}, {args.seconds:g} s sim at {rtf:.2f}x real time "
-        f"(CPU time stolen by the hypervisor meanwhile: {steal})"
+        f"(CPU time stolen by the hypervisor meanwhile: {pct(run.steal)})"
     )
     print(
         "  resident memory growth [MB]: "

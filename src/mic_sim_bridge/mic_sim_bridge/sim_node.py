@@ -196,6 +196,9 @@ class SimNode(Node):
         except PlantError as exc:
             raise StartupError(f"sim_node: scenario {scenario.name}: {exc}") from None
         self.mode = str(mode)
+        # The parameter acts in lockstep only: in real time the separate topics go out with
+        # /sim/sensors whatever it says.
+        self.separate_after_command = self.separate_after_command and self.mode == "lockstep"
         self.noise = SensorNoise(self.scenario.sensors)
         self.period_ns = round(1e9 / self.scenario.physics.control_rate_hz)
         self.tick = 0
@@ -423,7 +426,7 @@ class SimNode(Node):
         self._published_wall = time.monotonic()
         # Tick 0 (the start-up handshake, re-sent until a controller answers) goes out whole:
         # what joins late sees every topic.
-        if not (self.separate_after_command and self.mode == "lockstep") or self.tick == 0:
+        if not self.separate_after_command or self.tick == 0:
             self.publish_separate(again=True)
 
     def publish_separate(self, again: bool = False) -> None:

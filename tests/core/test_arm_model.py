@@ -702,6 +702,58 @@ def test_bad_construction_arguments_are_rejected_naming_the_argument(
         ArmModel(**args)
 
 
+@pytest.mark.parametrize(
+    ("setting", "value"),
+    [
+        ("rest_q", np.zeros(6)),
+        ("rest_q", [0.0, np.nan, 0, 0, 0, 0, 0]),
+        ("effort_limits", np.ones(6)),
+        ("effort_limits", [1.0, np.nan, 1, 1, 1, 1, 1]),
+        ("effort_limits", ["a"] * 7),
+        ("posture_stiffness", -1.0),
+        ("posture_damping", np.inf),
+    ],
+)
+def test_bad_settings_are_rejected_naming_them_and_leave_the_arm_as_it_was(
+    setting: str, value: Any
+) -> None:
+    arm = iiwa()
+    before = arm.kernel_constants.copy()
+    with pytest.raises(ValueError, match=rf"^{setting}\b"):
+        setattr(arm, setting, value)
+    np.testing.assert_array_equal(arm.kernel_constants, before)
+
+
+def test_settings_are_views_of_the_kernel_constants() -> None:
+    """What the compiled tick reads (ArmModel.kernel_constants) follows every setting, whether
+    assigned or edited in place; assigning copies (the array assigned stays the caller's)."""
+    arm = ArmModel(IIWA, EE, task_axes=[0, 1, 2, 5], rest_q=np.full(7, 0.1), posture_damping=2.0)
+    c = arm.kernel_constants
+    nv, m = 7, 4
+    assert (c[0], c[1], c[2], c[3]) == (nv, m, 0.0, 2.0)
+    np.testing.assert_array_equal(c[4 : 4 + nv], arm.joint_index)
+    np.testing.assert_array_equal(c[4 + nv : 4 + nv + m], [0, 1, 2, 5])
+    rest, limits = c[4 + nv + m : 4 + 2 * nv + m], c[4 + 2 * nv + m : 4 + 3 * nv + m]
+    np.testing.assert_array_equal(rest, 0.1)
+    np.testing.assert_array_equal(limits, np.asarray(arm.model.effortLimit)[arm.joint_index])
+    np.testing.assert_array_equal(c[4 + 3 * nv + m :].reshape(m, m), arm.block_mean)
+    arm.rest_q[2] = 0.5  # in place
+    mine = np.full(7, 3.0)
+    arm.effort_limits = mine  # assigned
+    arm.posture_stiffness = 7
+    mine[0] = 99.0
+    assert rest[2] == 0.5 and c[2] == 7.0 and isinstance(arm.posture_stiffness, float)
+    np.testing.assert_array_equal(limits, 3.0)
+    np.testing.assert_array_equal(arm.effort_limits, 3.0)
+
+
+def test_task_axes_and_what_is_derived_from_them_cannot_be_edited_in_place() -> None:
+    arm = ArmModel(IIWA, EE, task_axes=[0, 1, 2])
+    for fixed in (arm.task_axes, arm.block_mean, arm.joint_index):
+        with pytest.raises(ValueError, match="read-only"):
+            fixed[0] = 1
+
+
 def test_a_urdf_pinocchio_cannot_parse_is_rejected_naming_urdf_path(tmp_path: Path) -> None:
     broken = tmp_path / "broken.urdf"
     broken.write_text("<robot name='x'><link name='a'/><joint name='j' type='revolute'>")

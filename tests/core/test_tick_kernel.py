@@ -340,8 +340,12 @@ def test_a_non_finite_effort_raises_as_in_the_reference() -> None:
     inp = next(inputs(reference, 1))
     messages = []
     for c in (compiled, reference):
-        c.arms[1].rest_q = np.full(7, np.nan)
-        with pytest.raises(NonFiniteEffortError) as info:
+        c.arms[1].rest_q = np.full(7, 1e308)  # finite, but the posture torque overflows
+        c.arms[1].posture_stiffness = 10.0
+        with (
+            pytest.raises(NonFiniteEffortError) as info,
+            np.errstate(over="ignore", invalid="ignore"),
+        ):
             c.step(inp)
         messages.append(str(info.value))
     assert messages[0] == messages[1]
@@ -357,6 +361,22 @@ def test_the_kernel_outputs_are_fresh_arrays_every_tick() -> None:
     for a, b in zip(first.efforts, kept[0], strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(first.diagnostics.ee_error, kept[1])
+
+
+@pytest.mark.parametrize(
+    ("at", "value"),
+    [(0, 6.0), (1, 0.0), (1, 7.0), (1, 2.5), (4, 7.0), (4, 0.5), (4, np.nan), (11, 6.0)],
+    ids=["nv", "no-axis", "seven-axes", "half-axis", "index", "half-index", "nan", "axis"],
+)
+def test_arm_constants_the_kernel_cannot_index_are_refused(at: int, value: float) -> None:
+    """ArmModel.kernel_constants heads nv and the number of task axes, then the joint
+    indices and the axes (iiwa: index 4 is the first joint's, 11 the first axis'): numba does
+    not check bounds, so the kernel checks them and leaves the tick to the reference."""
+    compiled, _ = make_pair(mode="exact")
+    inp = next(inputs(compiled, 1))
+    assert compiled._compiled_step(inp) is not None
+    compiled.arms[1].kernel_constants[at] = value
+    assert compiled._compiled_step(inp) is None
 
 
 def test_the_signature_is_compiled_once_per_arm_count() -> None:

@@ -190,23 +190,34 @@ class ArmModel:
         self.gravity_world = as_finite_array("gravity_world", gravity_world, (3,))
         model.gravity.linear = self.gravity_world  # Pinocchio's world is the world
 
+        # Fixed at construction (read-only): the block means below are derived from them.
         self.task_axes = self._task_axes(task_axes)
+        self.task_axes.flags.writeable = False
         self._all_axes = bool(np.array_equal(self.task_axes, np.arange(6)))
         # Block means of diag(J H^-1 J^T) per task row, for damped_inverse: P @ diag(A).
         self._block_mean = _block_mean_operator(self.task_axes >= 3)
+        self._block_mean.flags.writeable = False
+        self._index.flags.writeable = False
 
-        self.effort_limits = np.asarray(model.effortLimit, dtype=np.float64)[self._index].copy()
+        # The settings the compiled tick reads, in one float array (see kernel_constants):
+        # rest_q and effort_limits are views of it, so that edits in place reach the kernel.
+        nv, m = self.nv, len(self.task_axes)
+        self._rest_at, self._limits_at = 4 + nv + m, 4 + 2 * nv + m
+        constants = self._constants = np.zeros(4 + 3 * nv + m + m * m)
+        constants[0], constants[1] = nv, m
+        constants[4 : 4 + nv] = self._index
+        constants[4 + nv : self._rest_at] = self.task_axes
+        constants[self._limits_at + nv :] = self._block_mean.ravel()
+        self.effort_limits = np.asarray(model.effortLimit, dtype=np.float64)[self._index]
         self.position_lower = np.asarray(model.lowerPositionLimit, dtype=np.float64)[
             self._index
         ].copy()
         self.position_upper = np.asarray(model.upperPositionLimit, dtype=np.float64)[
             self._index
         ].copy()
-        self.rest_q = (
-            np.zeros(self.nv) if rest_q is None else as_finite_array("rest_q", rest_q, (self.nv,))
-        )
-        self.posture_stiffness = as_positive("posture_stiffness", posture_stiffness, True)
-        self.posture_damping = as_positive("posture_damping", posture_damping, True)
+        self.rest_q = np.zeros(self.nv) if rest_q is None else rest_q
+        self.posture_stiffness = posture_stiffness
+        self.posture_damping = posture_damping
         self.data = model.createData()
         self._q = np.zeros(model.nq)  # scratch: q and q' in Pinocchio's order
         self._v = np.zeros(model.nv)
@@ -267,6 +278,66 @@ class ArmModel:
         if not axes or any(a < 0 or a > 5 for a in axes) or len(set(axes)) != len(axes):
             raise ValueError(f"task_axes must be distinct indices in 0..5, got {list(axes)}")
         return np.array(axes, dtype=np.intp)
+
+    # -- settings (views of the packed constants; assigning one copies it in) ---------
+
+    @property
+    def rest_q(self) -> FloatArray:
+        """Posture the null-space torque pulls towards [rad or m], command order (a view:
+        editable in place)."""
+        return self._constants[self._rest_at : self._limits_at]
+
+    @rest_q.setter
+    def rest_q(self, value: ArrayLike) -> None:
+        self._constants[self._rest_at : self._limits_at] = as_finite_array(
+            "rest_q", value, self._shape
+        )
+
+    @property
+    def effort_limits(self) -> FloatArray:
+        """Effort limit per joint [N m or N], command order; a non-positive one: no limit (a
+        view: editable in place)."""
+        return self._constants[self._limits_at : self._limits_at + self.nv]
+
+    @effort_limits.setter
+    def effort_limits(self, value: ArrayLike) -> None:
+        try:
+            limits = np.asarray(value, dtype=np.float64)
+        except (TypeError, ValueError) as exc:
+            raise ValueError(f"effort_limits must be numbers, got {value!r}") from exc
+        if limits.shape != self._shape or np.isnan(limits).any():
+            raise ValueError(
+                f"effort_limits must be {self.nv} numbers (not NaN; <= 0 for no limit), "
+                f"got {value!r}"
+            )
+        self._constants[self._limits_at : self._limits_at + self.nv] = limits
+
+    @property
+    def posture_stiffness(self) -> float:
+        """Null-space posture stiffness [N m/rad or N/m], >= 0."""
+        return float(self._constants[2])
+
+    @posture_stiffness.setter
+    def posture_stiffness(self, value: float) -> None:
+        self._constants[2] = as_positive("posture_stiffness", value, True)
+
+    @property
+    def posture_damping(self) -> float:
+        """Null-space posture damping [N m s/rad or N s/m], >= 0."""
+        return float(self._constants[3])
+
+    @posture_damping.setter
+    def posture_damping(self, value: float) -> None:
+        self._constants[3] = as_positive("posture_damping", value, True)
+
+    @property
+    def kernel_constants(self) -> FloatArray:
+        """What the compiled tick (core.tick_kernel) reads of the arm, in one float64 array:
+        nv, m (the number of task axes), posture stiffness and damping, the Pinocchio index of
+        each command-order joint (nv), the task axes (m), rest_q (nv), effort_limits (nv) and
+        the block-mean operator (m x m, by rows). The array itself, not a copy: every setting
+        above writes into it."""
+        return self._constants
 
     @property
     def n_task(self) -> int:

@@ -499,15 +499,12 @@ class CooperativeController:
         if layout is None or layout.nvs != nvs:  # the arms were replaced
             tick_kernel.compile_for(n)  # done at construction, unless their number changed
             layout = self._layout = tick_kernel.Layout(nvs)
-        saturation = self._saturation
-        while len(saturation) < n:
-            saturation.append(Saturation())
 
         # The kernel's per-arm arguments (tick_kernel.PER_ARM), a row per arm; the live
-        # attributes, every tick (they may be replaced or edited at any time, as for the
-        # reference).
+        # attributes and arrays, every tick (they may be replaced or edited at any time, as
+        # for the reference).
         rows = []
-        for arm, state, grasp, sat in zip(arms, states, grasps, saturation[:n], strict=True):
+        for arm, state, grasp in zip(arms, states, grasps, strict=True):
             q, qdot = state.q, state.qdot
             if not (type(q) is np.ndarray and type(qdot) is np.ndarray):
                 return None
@@ -526,13 +523,7 @@ class CooperativeController:
                     J,
                     H_inv,
                     h,
-                    arm.joint_index,
-                    arm.task_axes,
-                    arm.block_mean,
-                    float(arm.posture_stiffness),
-                    float(arm.posture_damping),
-                    arm.rest_q,
-                    sat.upper(arm.effort_limits),
+                    arm._constants,  # rest_q, effort_limits, posture gains: see kernel_constants
                 )
             )
         out = np.empty(layout.size)

@@ -65,13 +65,7 @@ PER_ARM = (
     "jacobian",
     "mass_matrix_inv",
     "bias",
-    "joint_index",
-    "task_axes",
-    "block_mean",
-    "posture_stiffness",
-    "posture_damping",
-    "rest_q",
-    "effort_bound",
+    "arm_constants",
 )
 
 # Contact wrench F_c_hat: given (estimator mode exact) or Eq. 21 from the acceleration estimate.
@@ -211,11 +205,7 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
     qs,
     qdots,
     jacobians,
-    joint_index,
-    task_axes,
-    block_means,
-    rest_qs,
-    effort_bounds,
+    arm_constants,
 ):
     """Every measurement, reference, per-arm setting and output buffer has the shape the
     kernel indexes, and every index it takes from them is in range (numba does not check
@@ -247,30 +237,43 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
     ):
         return False
     for i in range(n):
-        nv, m = joint_index[i].shape[0], task_axes[i].shape[0]
-        R_og = rotation_object_to_grasp[i]
+        nv, R_og = qs[i].shape[0], rotation_object_to_grasp[i]
         if not (
             wrenches[i].shape[0] == 6
             and r_body[i].shape[0] == 3
             and R_og.shape[0] == 3
             and R_og.shape[1] == 3
-            and qs[i].shape[0] == nv
             and qdots[i].shape[0] == nv
-            and rest_qs[i].shape[0] == nv
-            and effort_bounds[i].shape[0] == nv
             and jacobians[i].shape[1] == nv
-            and 0 < m <= 6
-            and block_means[i].shape[0] == m
-            and block_means[i].shape[1] == m
+            and _constants_fit(arm_constants[i], nv)
         ):
             return False
-        for k in range(nv):
-            if not 0 <= joint_index[i][k] < nv:
-                return False
-        for k in range(m):
-            if not 0 <= task_axes[i][k] < 6:
-                return False
     return True
+
+
+@njit(cache=True)
+def _constants_fit(c: np.ndarray, nv: int) -> bool:
+    """An arm's constants (ArmModel.kernel_constants) are laid out for ``nv`` joints, and
+    their joint indices and task axes are whole numbers in range (NaN fails every test)."""
+    if not (c.shape[0] >= 4 and c[0] == nv and 0 < c[1] <= 6 and c[1] == int(c[1])):
+        return False
+    m = int(c[1])
+    if c.shape[0] != 4 + 3 * nv + m + m * m:
+        return False
+    for k in range(4, 4 + nv + m):  # the joint indices, then the task axes
+        bound = nv if k < 4 + nv else 6
+        if not (0 <= c[k] < bound and c[k] == int(c[k])):
+            return False
+    return True
+
+
+@njit(cache=True)
+def _indices(c: np.ndarray, at: int, count: int) -> np.ndarray:
+    """c[at : at + count] as indices (whole numbers, checked by _shapes_fit)."""
+    index = np.empty(count, dtype=np.intp)
+    for k in range(count):
+        index[k] = int(c[at + k])
+    return index
 
 
 @njit(cache=True)
@@ -417,13 +420,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     jacobians,
     mass_matrix_invs,
     biases,
-    joint_index,
-    task_axes,
-    block_means,
-    posture_stiffness,
-    posture_damping,
-    rest_qs,
-    effort_bounds,
+    arm_constants,
 ):
     """One control tick into ``out`` (see :class:`Layout`) and ``mask_out`` (which joints
     clipped); returns a status (OK or why the reference must decide).
@@ -435,9 +432,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     k_d, k_p, then the end-effectors'. Per arm (tuples, PER_ARM): the wrist wrench, the grasp
     (r_com_to_grasp_body [m], rotation_object_to_grasp), q, q' (command order), the
     end-effector pose (4 x 4), J' q' (6), J (6 x nv), H^-1 and h as Pinocchio gives them (its
-    joint order), the Pinocchio index of each command-order joint, the task axes, the
-    block-mean operator of damped_inverse, posture stiffness and damping, rest posture and
-    the effort clip bounds. See :func:`pack_constants`.
+    joint order), and the arm's settings as ArmModel.kernel_constants packs them (the Pinocchio
+    index of each command-order joint, the task axes, the block-mean operator of
+    damped_inverse, posture stiffness and damping, rest posture and the effort limits, a
+    non-positive one meaning no limit). See :func:`pack_constants`.
     """
     n = len(qs)
     if not _shapes_fit(
@@ -460,11 +458,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         qs,
         qdots,
         jacobians,
-        joint_index,
-        task_axes,
-        block_means,
-        rest_qs,
-        effort_bounds,
+        arm_constants,
     ):
         return BAD_SHAPE
     if not (
@@ -565,9 +559,11 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     dw0, dw1, dw2 = des_twist[3], des_twist[4], des_twist[5]
     joint_at = 0
     for i in range(n):
-        q, qdot, pose = qs[i], qdots[i], poses[i]
-        index, axes = joint_index[i], task_axes[i]
-        nv, m = q.shape[0], axes.shape[0]
+        q, qdot, pose, c = qs[i], qdots[i], poses[i], arm_constants[i]
+        nv, m = q.shape[0], int(c[1])
+        index, axes = _indices(c, 4, nv), _indices(c, 4 + nv, m)
+        rest_at = 4 + nv + m
+        limits_at, mean_at = rest_at + nv, rest_at + 2 * nv
         # Command order and task rows (ArmModel.compute); Pinocchio's own arrays where they
         # are in that order already.
         J, H_inv, h = jacobians[i], mass_matrix_invs[i], biases[i]
@@ -586,12 +582,13 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         task_inertia, positive = _cholesky_inverse(A)  # H~ (Eq. 2), undamped
         if not positive:
             return DAMPING
-        P = block_means[i]  # trace(D A^-1) >= 1 / s_min (arm_model._damped_inverse)
+        # trace(D A^-1) >= 1 / s_min (arm_model._damped_inverse), D = P diag(A): P the
+        # block-mean operator, m x m by rows in the constants
         bound = 0.0
         for k in range(m):
             mean = 0.0
             for j in range(m):
-                mean += P[k, j] * A[j, j]
+                mean += c[mean_at + m * k + j] * A[j, j]
             bound += mean * task_inertia[k, k]
         if not SINGULAR_RATIO * bound < 1.0:
             return DAMPING
@@ -645,12 +642,11 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
             Q[k] += F_e_req[at + axes[k]]  # ... + Q_f(i) (Eq. 12)
 
         # tau = J^T Q (+ the posture torque in the dynamically consistent null space).
-        stiffness, damping = posture_stiffness[i], posture_damping[i]
+        stiffness, damping = c[2], c[3]
         if nv > m and (stiffness > 0.0 or damping > 0.0):
-            rest = rest_qs[i]
             tau0 = np.empty(nv)
             for a in range(nv):
-                tau0[a] = stiffness * (rest[a] - q[a]) - damping * qdot[a]
+                tau0[a] = stiffness * (c[rest_at + a] - q[a]) - damping * qdot[a]
             Q_null = _mv(task_inertia, _mv(JH_inv, tau0))  # Jbar^T tau_0
             for k in range(m):
                 Q[k] -= Q_null[k]
@@ -661,10 +657,11 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
             tau = _mtv(J_t, Q)
         if not _finite(tau):
             return NONFINITE_EFFORT
-        bounds = effort_bounds[i]
         for a in range(nv):
             value = tau[a]
-            bound_a = bounds[a]
+            limit = c[limits_at + a]
+            # saturation.clip_bounds: no bound where a joint has no limit (non-positive, NaN)
+            bound_a = limit if limit > 0.0 else math.inf
             out[raw_at + joint_at + a] = value
             out[efforts_at + joint_at + a] = min(max(value, -bound_a), bound_a)
             mask_out[joint_at + a] = abs(value) > bound_a
@@ -688,17 +685,15 @@ def _point_acceleration(accel, w0, w1, w2, r0, r1, r2):  # type: ignore[no-untyp
 _F1 = types.Array(types.float64, 1, "A")
 _F2 = types.Array(types.float64, 2, "A")
 _F3 = types.Array(types.float64, 3, "A")
-_I1 = types.Array(types.intp, 1, "A")
 _B1 = types.Array(types.boolean, 1, "A")
 
 
 def signature(n_arms: int) -> Signature:
-    """The kernel's one signature for ``n_arms`` arms: every array float64 (intp for the
-    indices, bool for the mask) of any layout, writable and aligned -- what the controller
+    """The kernel's one signature for ``n_arms`` arms: every array float64 (bool for the
+    mask) of any layout, writable and aligned -- what the controller
     passes, whatever the caller built its arrays from. Numba converts C- and F-ordered arrays
     to it, so one compilation serves every caller."""
     arms_f1, arms_f2 = types.UniTuple(_F1, n_arms), types.UniTuple(_F2, n_arms)
-    arms_i1, arms_float = types.UniTuple(_I1, n_arms), types.UniTuple(types.float64, n_arms)
     i64, f64 = types.int64, types.float64
     return i64(
         _F1, _B1, i64, i64,  # out, mask_out, law, contact_mode
@@ -708,8 +703,7 @@ def signature(n_arms: int) -> Signature:
         _F3,  # impedances
         arms_f1, arms_f1, arms_f2,  # wrenches, r_body, rotation_object_to_grasp
         arms_f1, arms_f1, arms_f2, arms_f1, arms_f2, arms_f2, arms_f1,  # q .. h
-        arms_i1, arms_i1, arms_f2,  # joint_index, task_axes, block_means
-        arms_float, arms_float, arms_f1, arms_f1,  # posture, rest, bounds
+        arms_f1,  # arm_constants
     )  # fmt: skip
 
 

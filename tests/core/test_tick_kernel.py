@@ -227,6 +227,20 @@ def test_one_dof_arms_agree_with_the_reference() -> None:
         run_both(make_pair(lambda: arms()[:1], law=law, mode="fd1", grasps=grasps[:1]))
 
 
+def test_the_kernels_fd1_difference_is_the_estimators_to_the_bit() -> None:
+    """Mode fd1's Eq. 20 is taken in the kernel: the same estimate as the estimator's numpy
+    (zero on the first tick and after time went back), and the same efforts."""
+    compiled, reference = make_pair(mode="fd1")
+    ticks = list(inputs(reference, 4))
+    for inp in [*ticks, ticks[0], ticks[1]]:  # back to the start: the history restarts
+        out = compiled._compiled_step(inp)
+        assert out is not None
+        assert_same(out, reference.step(inp))
+        np.testing.assert_array_equal(
+            compiled.estimator.last_acceleration, reference.estimator.last_acceleration
+        )
+
+
 def test_a_filtered_estimator_takes_the_reference() -> None:
     run_both(make_pair(mode="fd1", filter_hz=50.0), expect_kernel=False)
 

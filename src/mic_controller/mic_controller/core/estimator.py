@@ -126,10 +126,7 @@ class ContactEstimator:
         accel_commanded_last: FloatArray,
     ) -> FloatArray:
         """x_hat'' by the selected mode (the estimator's history is updated with ``sample``)."""
-        history = self._history
-        if history and sample.t <= history[-1].t:
-            history.clear()  # time went backwards (restart): the differences are meaningless
-        history.append(sample)
+        history = self._push(sample)
         mode = self.mode
         if mode is _FD1 and len(history) >= 2:
             s0, s1 = history[-2], history[-1]
@@ -155,6 +152,21 @@ class ContactEstimator:
             accel[3:] = (w_b - w_a) / (0.5 * (dt_a + dt_b))
             return accel
         return np.zeros(6)
+
+    def _push(self, sample: ObjectSample) -> deque[ObjectSample]:
+        """The history, with ``sample`` appended."""
+        history = self._history
+        if history and sample.t <= history[-1].t:
+            history.clear()  # time went backwards (restart): the differences are meaningless
+        history.append(sample)
+        return history
+
+    def begin_difference(self, sample: ObjectSample) -> ObjectSample | None:
+        """:meth:`begin` in mode fd1 for a caller that takes Eq. 20's difference itself (the
+        compiled tick): the history updated with ``sample``, and the sample before it (None if
+        there is none: the estimate is zero). The caller sets :attr:`last_acceleration`."""
+        history = self._push(sample)
+        return history[-2] if len(history) >= 2 else None
 
     @property
     def filtered(self) -> bool:

@@ -530,16 +530,25 @@ class CooperativeController:
         clipped = np.empty(layout.nv_total, dtype=bool)
 
         snapshot = estimator.state()
-        accel = estimator.begin(
-            ObjectSample(t, o.position, o.rotation, o.twist), des.accel, self._accel_commanded_last
-        )
+        sample = ObjectSample(t, o.position, o.rotation, o.twist)
+        dt = 1.0
+        if mode is _FD1:  # Eq. 20's difference in the kernel (no previous sample: zero)
+            previous = estimator.begin_difference(sample)
+            if previous is None:
+                contact, accel = tick_kernel.CONTACT_EQ21, _ZEROS6
+            else:
+                contact, accel, dt = tick_kernel.CONTACT_EQ21_FD1, previous.twist, t - previous.t
+        else:
+            estimate = estimator.begin(sample, des.accel, self._accel_commanded_last)
+            contact = tick_kernel.CONTACT_GIVEN if estimate is None else tick_kernel.CONTACT_EQ21
+            accel = _ZEROS6 if estimate is None else estimate
         distribution = body.body
         try:
             status = tick_kernel.tick(
                 out,
                 clipped,
                 _LAW_CODES[self.law],
-                tick_kernel.CONTACT_GIVEN if accel is None else tick_kernel.CONTACT_EQ21,
+                contact,
                 o.position,
                 o.rotation,
                 o.twist,
@@ -548,7 +557,8 @@ class CooperativeController:
                 des.twist,
                 des.accel,
                 _ZEROS6 if exact is None else exact,
-                _ZEROS6 if accel is None else accel,
+                accel,
+                dt,
                 float(obj.mass),
                 *self._kernel_constants(body),
                 *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
@@ -562,13 +572,15 @@ class CooperativeController:
         # reshaped array costs twice as much).
         a_obj = out[12:18]
         self._accel_commanded_last = a_obj
+        if mode is _FD1:
+            estimator.last_acceleration = out[tick_kernel.ACCEL_ESTIMATE : tick_kernel.OBJECT]
         arm_rows = out[tick_kernel.OBJECT : layout.efforts_at].reshape(4, n, 6)
         diagnostics = Diagnostics(
             out[0:6],
             out[6:12],
             a_obj,
             out[18:24],
-            out[24 : tick_kernel.OBJECT],
+            out[24:30],
             arm_rows[0],
             arm_rows[1],
             arm_rows[2],

@@ -68,9 +68,12 @@ PER_ARM = (
     "arm_constants",
 )
 
-# Contact wrench F_c_hat: given (estimator mode exact) or Eq. 21 from the acceleration estimate.
+# Contact wrench F_c_hat: given (estimator mode exact), or Eq. 21 from the acceleration
+# estimate x_hat'' given in ``accel_estimate``, or Eq. 21 with x_hat'' by Eq. 20's first form,
+# (x' - x'_prev) / dt (estimator mode fd1): ``accel_estimate`` then holds x'_prev.
 CONTACT_GIVEN = 0
 CONTACT_EQ21 = 1
+CONTACT_EQ21_FD1 = 2
 
 # damped_inverse's threshold (arm_model.SINGULAR_RATIO): below it the reference damps.
 SINGULAR_RATIO = 1e-3
@@ -80,14 +83,17 @@ ORTHONORMAL_TOLERANCE = 1e-12
 HALF_TURN_MARGIN = 0.02
 
 
-# The float buffer's object level: e, e', a_obj, F_c_hat, w_req, 6 entries each (see Layout).
-OBJECT = 30
+# The float buffer's object level: e, e', a_obj, F_c_hat, w_req, x_hat'', 6 entries each (see
+# Layout).
+ACCEL_ESTIMATE = 30
+OBJECT = 36
 
 
 class Layout:
     """Where each output lies in the kernel's float buffer, for arms with ``nvs`` joints.
 
-    Object level, 6 entries each: e, e', a_obj, F_c_hat, w_req; then 6n each: F_e_req,
+    Object level, 6 entries each: e, e', a_obj, F_c_hat, w_req, the acceleration estimate
+    x_hat'' (Eq. 20; zeros when the contact wrench is given); then 6n each: F_e_req,
     F_e_int, the end-effector errors and their rates; then the efforts (sum of nv) saturated,
     then unsaturated. ``efforts``, ``raw`` and ``joints`` are each arm's slices of the
     saturated and unsaturated efforts in the float buffer and of the clipped-joint mask.
@@ -404,6 +410,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     des_accel,
     contact_given,
     accel_estimate,
+    dt,
     mass,
     object_model,
     distribution,
@@ -425,7 +432,9 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     """One control tick into ``out`` (see :class:`Layout`) and ``mask_out`` (which joints
     clipped); returns a status (OK or why the reference must decide).
 
-    The object: its mass [kg] and ``object_model`` (4 x 3): gravity [m/s^2], then the
+    ``contact_mode`` (CONTACT_*) says what ``contact_given`` (F_c_hat, CONTACT_GIVEN) and
+    ``accel_estimate`` (x_hat'', or the previous twist for CONTACT_EQ21_FD1, with ``dt`` [s]
+    since it) hold. The object: its mass [kg] and ``object_model`` (4 x 3): gravity [m/s^2], then the
     body-frame inertia [kg m^2]; ``distribution`` (6n x (12 + 6n)): G_b^T, G#_b and
     (1 - G#_b G_b) of the body-frame grasp distribution side by side; ``squeeze_body`` (6n):
     F_int in the body frame, empty for none; ``impedances`` (6 x 6 x 6): the object's M_des^-1,
@@ -503,14 +512,23 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         F_o[i] = mass * object_model[0, i]
 
     # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b).
+    accel = out[ACCEL_ESTIMATE:OBJECT]
     if contact_mode == CONTACT_GIVEN:
+        accel[:] = 0.0
         F_c = contact_given.copy()
     else:
+        if contact_mode == CONTACT_EQ21_FD1:  # Eq. 20, first form (estimator fd1)
+            if not dt > 0.0:
+                return NONFINITE_INPUT
+            for k in range(6):
+                accel[k] = (twist[k] - accel_estimate[k]) / dt
+        else:
+            accel[:] = accel_estimate
         F_e_meas = np.empty(6 * n)
         for i in range(n):
             F_e_meas[6 * i : 6 * i + 6] = wrenches[i]
         net = _rotate_triples(_mtv(G_bT, _rotate_triples(F_e_meas, R, True)), R, False)
-        F_c = _mv(M, accel_estimate)
+        F_c = _mv(M, accel)
         for k in range(6):
             F_c[k] += F_w[k] - F_o[k] - net[k]
 
@@ -543,7 +561,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
             F_e_req[k] += F_e_int[k]
     out[12:18] = a_obj
     out[18:24] = F_c
-    out[24:OBJECT] = w_req
+    out[24:30] = w_req
     out[OBJECT : OBJECT + 6 * n] = F_e_req
     ee_error = out[OBJECT + 12 * n : OBJECT + 18 * n]
     ee_error_rate = out[OBJECT + 18 * n : OBJECT + 24 * n]
@@ -698,7 +716,7 @@ def signature(n_arms: int) -> Signature:
     return i64(
         _F1, _B1, i64, i64,  # out, mask_out, law, contact_mode
         _F1, _F2, _F1, _F1, _F2, _F1, _F1,  # object and desired motion
-        _F1, _F1,  # contact_given, accel_estimate
+        _F1, _F1, f64,  # contact_given, accel_estimate, dt
         f64, _F2, _F2, _F1,  # mass, object_model, distribution, squeeze_body
         _F3,  # impedances
         arms_f1, arms_f1, arms_f2,  # wrenches, r_body, rotation_object_to_grasp

@@ -747,11 +747,15 @@ def test_settings_are_views_of_the_kernel_constants() -> None:
     np.testing.assert_array_equal(arm.effort_limits, 3.0)
 
 
-def test_task_axes_and_what_is_derived_from_them_cannot_be_edited_in_place() -> None:
+def test_task_axes_what_is_derived_from_them_and_the_kernel_constants_are_read_only() -> None:
+    """The block means and the kernel constants' copy of the axes are made when the arm is
+    built: neither the axes nor the constants can be changed behind them."""
     arm = ArmModel(IIWA, EE, task_axes=[0, 1, 2])
-    for fixed in (arm.task_axes, arm.block_mean, arm.joint_index):
+    for fixed in (arm.task_axes, arm.block_mean, arm.joint_index, arm.kernel_constants):
         with pytest.raises(ValueError, match="read-only"):
             fixed[0] = 1
+    with pytest.raises(AttributeError):
+        arm.task_axes = np.array([3, 4, 5])  # type: ignore[misc]
 
 
 def test_a_urdf_pinocchio_cannot_parse_is_rejected_naming_urdf_path(tmp_path: Path) -> None:

@@ -11,6 +11,7 @@ the same estimator state afterwards.
 from __future__ import annotations
 
 import dataclasses
+import inspect
 import os
 from collections.abc import Callable, Iterator
 from pathlib import Path
@@ -389,8 +390,49 @@ def test_arm_constants_the_kernel_cannot_index_are_refused(at: int, value: float
     compiled, _ = make_pair(mode="exact")
     inp = next(inputs(compiled, 1))
     assert compiled._compiled_step(inp) is not None
-    compiled.arms[1].kernel_constants[at] = value
+    compiled.arms[1]._constants[at] = value  # the array kernel_constants views (read-only)
     assert compiled._compiled_step(inp) is None
+
+
+# The kernel's leading arguments, before the per-arm tuples (tick_kernel.PER_ARM).
+_LEADING = list(inspect.signature(tick_kernel.tick.py_func).parameters)[: -len(tick_kernel.PER_ARM)]
+
+
+@pytest.mark.parametrize(
+    ("name", "bad"),
+    [
+        ("object_model", np.zeros((3, 3))),
+        ("impedances", np.zeros((5, 6, 6))),
+        ("pose", np.zeros((3, 4))),
+        ("jdot_qdot", np.zeros(5)),
+        ("jacobian", np.zeros((5, 7))),
+        ("mass_matrix_inv", np.zeros((6, 6))),
+        ("bias", np.zeros(6)),
+    ],
+)
+def test_the_kernel_refuses_what_it_would_index_out_of_bounds(
+    name: str, bad: np.ndarray, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The arrays the controller packs or Pinocchio gives are checked too (numba does not
+    check bounds): a wrong shape is BAD_SHAPE, never a read past an array."""
+    compiled, _ = make_pair(mode="exact")
+    captured: list[tuple[Any, ...]] = []
+    kernel = tick_kernel.tick
+
+    def spy(*args: Any) -> int:
+        captured.append(args)
+        return int(kernel(*args))
+
+    monkeypatch.setattr(tick_kernel, "tick", spy)
+    assert compiled._compiled_step(next(inputs(compiled, 1))) is not None
+    args = list(captured[0])
+    assert len(args) == len(_LEADING) + len(tick_kernel.PER_ARM)
+    if name in _LEADING:
+        args[_LEADING.index(name)] = bad
+    else:
+        at = len(_LEADING) + tick_kernel.PER_ARM.index(name)
+        args[at] = (args[at][0], bad)
+    assert kernel(*args) == tick_kernel.BAD_SHAPE
 
 
 def test_the_signature_is_compiled_once_per_arm_count() -> None:

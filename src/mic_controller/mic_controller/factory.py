@@ -36,7 +36,7 @@ def arm_model(spec: ArmSpec, gravity: np.ndarray) -> ArmModel:
         ee_offset_rotation=spec.ee_offset_rotation,
     )
     if spec.effort_limits is not None:
-        model.effort_limits = spec.effort_limits.copy()
+        model.effort_limits = spec.effort_limits  # copied in (ArmModel.effort_limits)
     return model
 
 

@@ -190,23 +190,24 @@ class ArmModel:
         self.gravity_world = as_finite_array("gravity_world", gravity_world, (3,))
         model.gravity.linear = self.gravity_world  # Pinocchio's world is the world
 
-        # Fixed at construction (read-only): the block means below are derived from them.
-        self.task_axes = self._task_axes(task_axes)
-        self.task_axes.flags.writeable = False
-        self._all_axes = bool(np.array_equal(self.task_axes, np.arange(6)))
+        # Fixed at construction (read-only, no setter): the block means below are derived
+        # from them, and the compiled tick reads its copy in the kernel constants.
+        self._axes = self._parse_task_axes(task_axes)
+        self._axes.flags.writeable = False
+        self._all_axes = bool(np.array_equal(self._axes, np.arange(6)))
         # Block means of diag(J H^-1 J^T) per task row, for damped_inverse: P @ diag(A).
-        self._block_mean = _block_mean_operator(self.task_axes >= 3)
+        self._block_mean = _block_mean_operator(self._axes >= 3)
         self._block_mean.flags.writeable = False
         self._index.flags.writeable = False
 
         # The settings the compiled tick reads, in one float array (see kernel_constants):
         # rest_q and effort_limits are views of it, so that edits in place reach the kernel.
-        nv, m = self.nv, len(self.task_axes)
+        nv, m = self.nv, len(self._axes)
         self._rest_at, self._limits_at = 4 + nv + m, 4 + 2 * nv + m
         constants = self._constants = np.zeros(4 + 3 * nv + m + m * m)
         constants[0], constants[1] = nv, m
         constants[4 : 4 + nv] = self._index
-        constants[4 + nv : self._rest_at] = self.task_axes
+        constants[4 + nv : self._rest_at] = self._axes
         constants[self._limits_at + nv :] = self._block_mean.ravel()
         self.effort_limits = np.asarray(model.effortLimit, dtype=np.float64)[self._index]
         self.position_lower = np.asarray(model.lowerPositionLimit, dtype=np.float64)[
@@ -268,7 +269,7 @@ class ArmModel:
         return int(model.addFrame(tool, False))
 
     @staticmethod
-    def _task_axes(task_axes: Sequence[int] | None) -> IntArray:
+    def _parse_task_axes(task_axes: Sequence[int] | None) -> IntArray:
         if task_axes is None:
             return np.arange(6)
         try:
@@ -335,9 +336,17 @@ class ArmModel:
         """What the compiled tick (core.tick_kernel) reads of the arm, in one float64 array:
         nv, m (the number of task axes), posture stiffness and damping, the Pinocchio index of
         each command-order joint (nv), the task axes (m), rest_q (nv), effort_limits (nv) and
-        the block-mean operator (m x m, by rows). The array itself, not a copy: every setting
-        above writes into it."""
-        return self._constants
+        the block-mean operator (m x m, by rows). A read-only view of the array the kernel
+        reads: change the settings above instead, which write into it."""
+        view = self._constants.view()
+        view.flags.writeable = False
+        return view
+
+    @property
+    def task_axes(self) -> IntArray:
+        """Indices (0..5) of the world-frame twist coordinates the arm controls; fixed when
+        the arm is built (read-only)."""
+        return self._axes
 
     @property
     def n_task(self) -> int:

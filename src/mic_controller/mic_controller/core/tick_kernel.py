@@ -8,7 +8,8 @@ is the same arithmetic, in the same order, as one function compiled by numba
 (:meth:`ArmModel.pinocchio_terms`), and falls back to the reference for the tick when the
 kernel says it cannot decide (its status):
 
-- ``BAD_SHAPE``: an array of the wrong shape, or an index out of range (the reference names it);
+- ``BAD_SHAPE``: an array of the wrong shape, or an index out of range (the reference names
+  a measurement of the wrong shape; an arm's kernel constants it does not read);
 - ``NONFINITE_INPUT``: a measurement or reference is not finite (the reference names it);
 - ``DAMPING``: an arm's J H^-1 J^T needs the damped inverse (near a singularity), or is not
   positive definite -- the reference's eigen-decomposition path;
@@ -93,7 +94,8 @@ class Layout:
     """Where each output lies in the kernel's float buffer, for arms with ``nvs`` joints.
 
     Object level, 6 entries each: e, e', a_obj, F_c_hat, w_req, the acceleration estimate
-    x_hat'' (Eq. 20; zeros when the contact wrench is given); then 6n each: F_e_req,
+    x_hat'' the contact wrench was computed from (Eq. 21; zeros when it is given); then 6n
+    each: F_e_req,
     F_e_int, the end-effector errors and their rates; then the efforts (sum of nv) saturated,
     then unsaturated. ``efforts``, ``raw`` and ``joints`` are each arm's slices of the
     saturated and unsaturated efforts in the float buffer and of the clipped-joint mask.
@@ -194,8 +196,10 @@ def _finite(x: np.ndarray) -> bool:
 def _shapes_fit(  # type: ignore[no-untyped-def]
     out,
     mask_out,
+    object_model,
     distribution,
     squeeze_body,
+    impedances,
     position,
     rotation,
     twist,
@@ -210,7 +214,11 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
     rotation_object_to_grasp,
     qs,
     qdots,
+    poses,
+    jdot_qdots,
     jacobians,
+    mass_matrix_invs,
+    biases,
     arm_constants,
 ):
     """Every measurement, reference, per-arm setting and output buffer has the shape the
@@ -226,6 +234,11 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
         and distribution.shape[0] == 6 * n
         and distribution.shape[1] == 12 + 6 * n
         and (squeeze_body.shape[0] == 0 or squeeze_body.shape[0] == 6 * n)
+        and object_model.shape[0] == 4
+        and object_model.shape[1] == 3
+        and impedances.shape[0] == 6
+        and impedances.shape[1] == 6
+        and impedances.shape[2] == 6
     ):
         return False
     if not (
@@ -250,7 +263,14 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
             and R_og.shape[0] == 3
             and R_og.shape[1] == 3
             and qdots[i].shape[0] == nv
+            and poses[i].shape[0] == 4
+            and poses[i].shape[1] == 4
+            and jdot_qdots[i].shape[0] == 6
+            and jacobians[i].shape[0] == 6
             and jacobians[i].shape[1] == nv
+            and mass_matrix_invs[i].shape[0] == nv
+            and mass_matrix_invs[i].shape[1] == nv
+            and biases[i].shape[0] == nv
             and _constants_fit(arm_constants[i], nv)
         ):
             return False
@@ -441,17 +461,20 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     k_d, k_p, then the end-effectors'. Per arm (tuples, PER_ARM): the wrist wrench, the grasp
     (r_com_to_grasp_body [m], rotation_object_to_grasp), q, q' (command order), the
     end-effector pose (4 x 4), J' q' (6), J (6 x nv), H^-1 and h as Pinocchio gives them (its
-    joint order), and the arm's settings as ArmModel.kernel_constants packs them (the Pinocchio
-    index of each command-order joint, the task axes, the block-mean operator of
-    damped_inverse, posture stiffness and damping, rest posture and the effort limits, a
-    non-positive one meaning no limit). See :func:`pack_constants`.
+    joint order), and the arm's settings as ArmModel.kernel_constants packs them: nv, the
+    number m of task axes, posture stiffness and damping, the Pinocchio index of each
+    command-order joint, the task axes, rest posture, the effort limits (a non-positive one:
+    no limit) and the block-mean operator of damped_inverse. The object's constants: see
+    :func:`pack_constants`.
     """
     n = len(qs)
     if not _shapes_fit(
         out,
         mask_out,
+        object_model,
         distribution,
         squeeze_body,
+        impedances,
         position,
         rotation,
         twist,
@@ -466,7 +489,11 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         rotation_object_to_grasp,
         qs,
         qdots,
+        poses,
+        jdot_qdots,
         jacobians,
+        mass_matrix_invs,
+        biases,
         arm_constants,
     ):
         return BAD_SHAPE
@@ -518,7 +545,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         F_c = contact_given.copy()
     else:
         if contact_mode == CONTACT_EQ21_FD1:  # Eq. 20, first form (estimator fd1)
-            if not dt > 0.0:
+            if not dt > 0.0:  # cannot be: the estimator restarts when time does not advance
                 return NONFINITE_INPUT
             for k in range(6):
                 accel[k] = (twist[k] - accel_estimate[k]) / dt

@@ -43,10 +43,12 @@ IntArray = NDArray[np.intp]
 _FLOAT64 = np.dtype(np.float64)
 _WORLD = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # The calls of every tick, looked up once.
-_COMPUTE_ALL_TERMS = pin.computeAllTerms
+_FORWARD_KINEMATICS = pin.forwardKinematics
 _UPDATE_FRAME_PLACEMENT = pin.updateFramePlacement
 _FRAME_CLASSICAL_ACCELERATION = pin.getFrameClassicalAcceleration
+_COMPUTE_JOINT_JACOBIANS = pin.computeJointJacobians
 _FRAME_JACOBIAN = pin.getFrameJacobian
+_NONLINEAR_EFFECTS = pin.nonLinearEffects
 _COMPUTE_MINVERSE = pin.computeMinverse
 
 
@@ -382,14 +384,15 @@ class ArmModel:
         else:
             q_cmd = as_finite_array("q", q, self._shape)
             v_cmd = as_finite_array("qdot", qdot, self._shape)
-        data = self.data
         pose, jdot_qdot, J, H_inv, nle = self.pinocchio_terms(q_cmd, v_cmd)
+        # H itself only here (the compiled tick needs H^-1 alone): crba fills both triangles
+        M = pin.crba(self.model, self.data, q_cmd if self._identity_order else self._q)
         if self._identity_order:
-            H = data.M.copy()  # data.M and data.nle are views into data: copy
+            H = M.copy()  # data.M and data.nle are views into data: copy
             h = nle.copy()
         else:
             J = J[:, self._index]
-            H = data.M[self._index_2d]
+            H = M[self._index_2d]
             H_inv = H_inv[self._index_2d]
             h = nle[self._index]
         if self._all_axes:
@@ -434,17 +437,22 @@ class ArmModel:
         else:
             qp = self._to_pinocchio(q_cmd, self._q)
             vp = self._to_pinocchio(v_cmd, self._v)
-        # One pass: kinematics with q' (and zero joint acceleration, so data.a is the bias
-        # acceleration), joint Jacobians, H (crba, full symmetric) and h = C q' + g.
-        _COMPUTE_ALL_TERMS(model, data, qp, vp)
+        # Kinematics with q' and zero joint acceleration (so data.a is the bias acceleration),
+        # then the joint Jacobians from those placements, h = C q' + g (RNEA at zero
+        # acceleration) and H^-1 (its own recursion): what the tick needs and no more --
+        # computeAllTerms would add H, the centre of mass, the centroidal terms and the
+        # energies, and each tick starts with cold caches (README, "What limits the loop").
+        _FORWARD_KINEMATICS(model, data, qp, vp, self._zero)
         pose = _UPDATE_FRAME_PLACEMENT(model, data, fid).homogeneous  # a fresh 4x4 array
         # J' q': classical acceleration of the frame at zero joint acceleration.
         jdot_qdot = _FRAME_CLASSICAL_ACCELERATION(model, data, fid, _WORLD).vector
+        _COMPUTE_JOINT_JACOBIANS(model, data)
         J = _FRAME_JACOBIAN(model, data, fid, _WORLD)
         if J.ndim == 1:  # (6,) if nv = 1
             J = J.reshape(6, 1)
+        h = _NONLINEAR_EFFECTS(model, data, qp, vp)
         H_inv = _COMPUTE_MINVERSE(model, data, qp)
-        return pose, jdot_qdot, J, H_inv, data.nle
+        return pose, jdot_qdot, J, H_inv, h
 
     @property
     def joint_index(self) -> IntArray:

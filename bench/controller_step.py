@@ -8,10 +8,13 @@ contact estimator fd1, 1 kHz ticks with slowly varying measured states.
 Figures (per call, median and p99):
 - ``step()`` of the MIC and of the OIC controller (the compiled tick, core.tick_kernel);
 - ``step()`` of the MIC controller with ``compiled=False`` (the numpy reference it replaces);
-- ``ArmModel.compute`` for both arms (the part of the tick the arm model owns).
-Floor, in the same loop on the same states: the Pinocchio calls a tick needs for both arms
-(forwardKinematics with v and a = 0, updateFramePlacement, getFrameClassicalAcceleration,
-computeJointJacobians, getFrameJacobian, crba, computeMinverse, nonLinearEffects).
+- ``ArmModel.compute`` for both arms (the reference's arm terms: the tick's plus H by crba).
+Floor, in the same loop on the same states: the Pinocchio calls a tick makes for both arms
+(ArmModel.pinocchio_terms: forwardKinematics with v and a = 0, updateFramePlacement,
+getFrameClassicalAcceleration, computeJointJacobians from those placements, getFrameJacobian,
+nonLinearEffects, computeMinverse). For comparison with runs before 2026-12-17 14:40 UTC, also
+MIC ``step()`` against the floor they measured: the same calls plus crba (H, which the tick
+never read) and computeJointJacobians with q (its own forward kinematics), ~35 % more.
 Then MIC ``step()`` and the floor once more on the first 1000 states, each call after a 1 ms
 sleep, as between the loop's ticks (an idle core of this VM loses its caches).
 
@@ -26,6 +29,7 @@ import gc
 import math
 import os
 import pstats
+import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -194,8 +198,9 @@ class _FloorArm:
     frame_id: int
 
 
-def make_floor(arms: list[ArmModel]) -> Callable[[ControllerInput], None]:
-    """The bare Pinocchio calls of one tick for every arm (own Data: the arms' stay untouched)."""
+def make_floor(arms: list[ArmModel], before: bool = False) -> Callable[[ControllerInput], None]:
+    """The bare Pinocchio calls of one tick for every arm (own Data: the arms' stay untouched);
+    ``before``: the floor of the runs before 2026-12-17 14:40 UTC (see the module docstring)."""
     floor_arms = [
         _FloorArm(arm.model, arm.model.createData(), arm.model.getFrameId(arm.ee_frame))
         for arm in arms
@@ -209,13 +214,24 @@ def make_floor(arms: list[ArmModel]) -> Callable[[ControllerInput], None]:
             pin.forwardKinematics(model, data, q, v, zero)
             pin.updateFramePlacement(model, data, fid)
             pin.getFrameClassicalAcceleration(model, data, fid, world)
+            pin.computeJointJacobians(model, data)
+            pin.getFrameJacobian(model, data, fid, world)
+            pin.nonLinearEffects(model, data, q, v)
+            pin.computeMinverse(model, data, q)
+
+    def floor_before(inp: ControllerInput) -> None:
+        for fa, state in zip(floor_arms, inp.arms, strict=True):
+            model, data, fid, q, v = fa.model, fa.data, fa.frame_id, state.q, state.qdot
+            pin.forwardKinematics(model, data, q, v, zero)
+            pin.updateFramePlacement(model, data, fid)
+            pin.getFrameClassicalAcceleration(model, data, fid, world)
             pin.computeJointJacobians(model, data, q)
             pin.getFrameJacobian(model, data, fid, world)
             pin.crba(model, data, q)
             pin.computeMinverse(model, data, q)
             pin.nonLinearEffects(model, data, q, v)
 
-    return floor
+    return floor_before if before else floor
 
 
 def run(ticks: int, warmup: int, runs: int = 1) -> list[list[Row]]:
@@ -229,6 +245,7 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
     controllers = {law: make_controller(arms, law) for law in (Law.MIC, Law.OIC)}
     reference = make_controller(arms, Law.MIC, compiled=False)
     floor = make_floor(arms)
+    floor_before = make_floor(arms, before=True)
 
     def compute_both(inp: ControllerInput) -> None:
         for arm, state in zip(arms, inp.arms, strict=True):
@@ -236,6 +253,7 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
 
     measured: dict[str, Callable[[ControllerInput], object]] = {
         "floor": floor,
+        "floor_before": floor_before,
         "mic": controllers[Law.MIC].step,
         "oic": controllers[Law.OIC].step,
         "reference": reference.step,
@@ -244,14 +262,23 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
     durations: dict[str, list[int]] = {name: [] for name in measured}
     clock = time.perf_counter_ns
     gc.collect()
+    calls = list(measured.items())
+    shuffle = random.Random(0).shuffle
     for k, inp in enumerate(inputs):
-        for name, call in measured.items():  # interleaved: every figure sees the same load
+        # Interleaved, in an order drawn anew for each state: every figure sees the same load,
+        # and none always follows the same call (the one after the numpy reference, or after
+        # another's Pinocchio calls, runs with other caches: ~5 us of ~20 for the floor).
+        shuffle(calls)
+        for name, call in calls:
             start = clock()
             call(inp)
             elapsed = clock() - start
             if k >= warmup:
                 durations[name].append(elapsed)
     floor_timing = Timing.from_ns("pinocchio calls, 2 arms", durations["floor"])
+    before_timing = Timing.from_ns(
+        "pinocchio calls of the runs before 2026-12-17 14:40, 2 arms", durations["floor_before"]
+    )
     # As in the loop, where the controller sleeps ~1 ms between ticks: on this VM an idle core
     # loses what its caches held, and the next call runs slower. Floor and step alike.
     asleep: dict[str, list[int]] = {"floor": [], "mic": []}
@@ -270,6 +297,7 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
             floor_timing,
         ),
         Row(Timing.from_ns("ArmModel.compute x 2 arms", durations["compute"]), floor_timing),
+        Row(Timing.from_ns("MIC step() (2 arms)", durations["mic"]), before_timing),
         Row(
             Timing.from_ns("MIC step(), after 1 ms asleep", asleep["mic"]),
             asleep_floor,

@@ -294,8 +294,21 @@ def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
         {"q": np.full(7, np.inf)},
         {"q": np.zeros(6)},
         {"q": np.zeros(7, dtype=np.float32)},
+        {"twist": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]},  # fd1's difference is the kernel's
+        {"twist": np.full(6, 0.1, dtype=np.float32)},
     ],
-    ids=["nan", "shape", "list", "reflection", "not-a-rotation", "inf-q", "short-q", "float32"],
+    ids=[
+        "nan",
+        "shape",
+        "list",
+        "reflection",
+        "not-a-rotation",
+        "inf-q",
+        "short-q",
+        "float32",
+        "list-twist",
+        "float32-twist",
+    ],
 )
 def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
     changes: dict[str, Any],

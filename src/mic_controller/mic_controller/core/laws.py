@@ -620,8 +620,10 @@ _LAW_CODES = (
 
 def _sample_arrays(mode: EstimatorMode, o: ObjectState, des: RigidMotion) -> bool:
     """The arrays the contact estimator in ``mode`` reads before the compiled tick are
-    float64 numpy arrays of the right shapes (their values the kernel checks)."""
-    if mode is _FD1 or mode is _FD3:
+    float64 numpy arrays of the right shapes (their values the kernel checks). In mode fd1 it
+    reads none: the kernel takes the difference (a twist of another type: TypeError, the
+    estimator restored, the reference decides)."""
+    if mode is _FD3:
         return _is_float64(o.twist, (6,))
     if mode is _DESIRED:
         return _is_float64(des.accel, (6,))

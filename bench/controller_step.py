@@ -14,7 +14,7 @@ Floor, in the same loop on the same states: the Pinocchio calls a tick makes for
 getFrameClassicalAcceleration, computeJointJacobians from those placements, getFrameJacobian,
 nonLinearEffects, computeMinverse). For comparison with runs before 2026-12-17 14:40 UTC, also
 MIC ``step()`` against the floor they measured: the same calls plus crba (H, which the tick
-never read) and computeJointJacobians with q (its own forward kinematics), ~35 % more.
+never read) and computeJointJacobians with q (its own forward kinematics), ~25 % more.
 Then MIC ``step()`` and the floor once more on the first 1000 states, each call after a 1 ms
 sleep, as between the loop's ticks (an idle core of this VM loses its caches).
 
@@ -276,9 +276,7 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
             if k >= warmup:
                 durations[name].append(elapsed)
     floor_timing = Timing.from_ns("pinocchio calls, 2 arms", durations["floor"])
-    before_timing = Timing.from_ns(
-        "pinocchio calls of the runs before 2026-12-17 14:40, 2 arms", durations["floor_before"]
-    )
+    before_timing = Timing.from_ns("former floor (+ crba), 2 arms", durations["floor_before"])
     # As in the loop, where the controller sleeps ~1 ms between ticks: on this VM an idle core
     # loses what its caches held, and the next call runs slower. Floor and step alike.
     asleep: dict[str, list[int]] = {"floor": [], "mic": []}
@@ -297,7 +295,9 @@ def measure(arms: list[ArmModel], inputs: list[ControllerInput], warmup: int) ->
             floor_timing,
         ),
         Row(Timing.from_ns("ArmModel.compute x 2 arms", durations["compute"]), floor_timing),
-        Row(Timing.from_ns("MIC step() (2 arms)", durations["mic"]), before_timing),
+        Row(
+            Timing.from_ns("MIC step(), against the former floor", durations["mic"]), before_timing
+        ),
         Row(
             Timing.from_ns("MIC step(), after 1 ms asleep", asleep["mic"]),
             asleep_floor,

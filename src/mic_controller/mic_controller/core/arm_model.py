@@ -388,7 +388,7 @@ class ArmModel:
         # H itself only here (the compiled tick needs H^-1 alone): crba fills both triangles
         M = pin.crba(self.model, self.data, q_cmd if self._identity_order else self._q)
         if self._identity_order:
-            H = M.copy()  # data.M and data.nle are views into data: copy
+            H = M.copy()  # copies, whether the binding returns views into data or not
             h = nle.copy()
         else:
             J = J[:, self._index]
@@ -429,8 +429,8 @@ class ArmModel:
         velocities of the arm's length in command order (not checked: :meth:`compute` checks
         them): the end-effector pose (4 x 4, world from end-effector, a fresh array), J' q' (6),
         J (6 x nv) and H^-1 (nv x nv) and h (nv), the last three in Pinocchio's joint order
-        (``joint_index`` gives each command-order joint's column); H^-1 and h are views into
-        ``data``, valid until the next call."""
+        (``joint_index`` gives each command-order joint's column). This Pinocchio returns H^-1
+        and h as arrays of their own; treat them as valid until the next call."""
         model, data, fid = self.model, self.data, self._frame_id
         if self._identity_order:
             qp, vp = q_cmd, v_cmd

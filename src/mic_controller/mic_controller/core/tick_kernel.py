@@ -278,16 +278,28 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
 
 
 @njit(cache=True)
+def _constants_layout(nv: int, m: int) -> tuple[int, int, int, int, int]:
+    """Where an arm's constants (ArmModel.kernel_constants) hold what, for ``nv`` joints and
+    ``m`` task axes, after the header (nv, m, posture stiffness and damping) and the joint
+    indices at 4: the task axes, rest_q, the effort limits, the block means; and the length."""
+    axes_at = 4 + nv
+    rest_at = axes_at + m
+    limits_at = rest_at + nv
+    mean_at = limits_at + nv
+    return axes_at, rest_at, limits_at, mean_at, mean_at + m * m
+
+
+@njit(cache=True)
 def _constants_fit(c: np.ndarray, nv: int) -> bool:
     """An arm's constants (ArmModel.kernel_constants) are laid out for ``nv`` joints, and
     their joint indices and task axes are whole numbers in range (NaN fails every test)."""
     if not (c.shape[0] >= 4 and c[0] == nv and 0 < c[1] <= 6 and c[1] == int(c[1])):
         return False
-    m = int(c[1])
-    if c.shape[0] != 4 + 3 * nv + m + m * m:
+    axes_at, rest_at, _, _, size = _constants_layout(nv, int(c[1]))
+    if c.shape[0] != size:
         return False
-    for k in range(4, 4 + nv + m):  # the joint indices, then the task axes
-        bound = nv if k < 4 + nv else 6
+    for k in range(4, rest_at):  # the joint indices, then the task axes
+        bound = nv if k < axes_at else 6
         if not (0 <= c[k] < bound and c[k] == int(c[k])):
             return False
     return True
@@ -606,9 +618,8 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     for i in range(n):
         q, qdot, pose, c = qs[i], qdots[i], poses[i], arm_constants[i]
         nv, m = q.shape[0], int(c[1])
-        index, axes = _indices(c, 4, nv), _indices(c, 4 + nv, m)
-        rest_at = 4 + nv + m
-        limits_at, mean_at = rest_at + nv, rest_at + 2 * nv
+        axes_at, rest_at, limits_at, mean_at, _ = _constants_layout(nv, m)
+        index, axes = _indices(c, 4, nv), _indices(c, axes_at, m)
         # Command order and task rows (ArmModel.compute); Pinocchio's own arrays where they
         # are in that order already.
         J, H_inv, h = jacobians[i], mass_matrix_invs[i], biases[i]

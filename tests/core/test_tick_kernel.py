@@ -275,12 +275,23 @@ def test_arms_replaced_by_as_many_with_other_joints_agree_with_the_reference() -
     run_both(pair, ticks=3, seed=2)
 
 
+_ARM_FIELDS = ("q", "wrench_on_object")
+
+
 def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
-    obj = dataclasses.replace(inp.object, **{k: v for k, v in changes.items() if k != "q"})
+    """``inp`` with fields of its object state, of the second arm's state (_ARM_FIELDS) or,
+    prefixed ``desired_``, of the desired motion replaced."""
+    arm = {k: v for k, v in changes.items() if k in _ARM_FIELDS}
+    desired = {k[8:]: v for k, v in changes.items() if k.startswith("desired_")}
+    obj = {k: v for k, v in changes.items() if k not in arm and not k.startswith("desired_")}
     arms = list(inp.arms)
-    if "q" in changes:
-        arms[1] = dataclasses.replace(arms[1], q=changes["q"])
-    return dataclasses.replace(inp, object=obj, arms=arms)
+    arms[1] = dataclasses.replace(arms[1], **arm)
+    return dataclasses.replace(
+        inp,
+        object=dataclasses.replace(inp.object, **obj),
+        arms=arms,
+        desired=dataclasses.replace(inp.desired, **desired),
+    )
 
 
 @pytest.mark.parametrize(
@@ -296,6 +307,19 @@ def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
         {"q": np.zeros(7, dtype=np.float32)},
         {"twist": [0.0, 0.0, 0.1, 0.0, 0.0, 0.0]},  # fd1's difference is the kernel's
         {"twist": np.full(6, 0.1, dtype=np.float32)},
+        # The kernel's entry point reads arrays of 8-byte items of any dtype and of any
+        # number of dimensions as its signature says: each checked before it.
+        {"twist": np.arange(6)},
+        {"twist": np.full(6, 0.1, dtype=">f8")},
+        {"twist": np.zeros((6, 1))},
+        {"position": np.array([[0.0, 0.0, 0.6]])},
+        {"rotation": np.eye(3).reshape(3, 3, 1)},
+        {"rotation": np.eye(3).ravel()},
+        {"desired_accel": np.zeros((1, 6))},
+        {"desired_rotation": np.eye(3, dtype=np.int64)},
+        {"wrench_on_object": np.zeros((6, 1))},
+        {"wrench_on_object": np.full(6, 3)},
+        {"q": np.ones(7, dtype=np.int64)},
     ],
     ids=[
         "nan",
@@ -308,6 +332,17 @@ def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
         "float32",
         "list-twist",
         "float32-twist",
+        "int64-twist",
+        "big-endian-twist",
+        "2d-twist",
+        "2d-position",
+        "3d-rotation",
+        "1d-rotation",
+        "2d-desired-accel",
+        "int64-desired-rotation",
+        "2d-wrench",
+        "int64-wrench",
+        "int64-q",
     ],
 )
 def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
@@ -319,14 +354,70 @@ def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
         assert_same(compiled.step(inp), reference.step(inp))
     bad = _bad(good[2], **changes)
     errors: list[str | None] = []
+    outputs = []
     for c in (compiled, reference):
         try:
-            c.step(bad)
+            outputs.append(c.step(bad))
             errors.append(None)
         except ValueError as exc:
             errors.append(str(exc))
     assert errors[0] == errors[1]
+    if len(outputs) == 2:  # what the reference takes, it computes: the compiled tick too
+        assert_same(outputs[0], outputs[1])
     assert_same(compiled.step(good[3]), reference.step(good[3]))  # the same history
+
+
+@pytest.mark.parametrize(
+    "where",
+    ["grasp-r-2d", "grasp-rotation-int64", "grasp-rotation-1d", "history-twist-2d"],
+)
+def test_arrays_the_entry_point_would_misread_leave_the_tick_to_the_reference(where: str) -> None:
+    """The grasps and the estimator's last sample reach the kernel's entry point too, which
+    checks no dtype and no number of dimensions (tick_kernel.compile_for): the controller
+    declines such a tick, and the reference computes it or names the array."""
+    compiled, reference = make_pair(mode="fd1")
+    good = list(inputs(reference, 3))
+    for inp in good[:2]:
+        assert_same(compiled.step(inp), reference.step(inp))
+    for c in (compiled, reference):
+        if where == "history-twist-2d":  # what a caller of estimator.estimate() may leave
+            last = c.estimator._history[-1]
+            c.estimator._history[-1] = last._replace(twist=last.twist.reshape(6, 1))
+        else:
+            r, R = GRASPS[1].r_com_to_grasp_body, GRASPS[1].rotation_object_to_grasp
+            if where == "grasp-r-2d":
+                r = r.reshape(1, 3)
+            else:
+                R = np.eye(3, dtype=np.int64) if where == "grasp-rotation-int64" else R.ravel()
+            c.grasps = [GRASPS[0], Grasp(r, R)]  # the dataclass as it is, unchecked
+    assert compiled._compiled_step(good[2]) is None
+    results: list[ControlOutput | str] = []
+    for c in (compiled, reference):
+        try:
+            results.append(c.step(good[2]))
+        except ValueError as exc:
+            results.append(str(exc))
+    if isinstance(results[0], ControlOutput) and isinstance(results[1], ControlOutput):
+        assert_same(results[0], results[1])
+    else:
+        assert results[0] == results[1]
+
+
+def test_read_only_measurements_are_computed_by_the_kernel() -> None:
+    """Arrays a caller cannot write (views of a message's buffer, say): the kernel reads
+    them and writes only its output buffers."""
+    compiled, reference = make_pair(mode="fd1")
+    for inp in inputs(reference, 3):
+        o = inp.object
+        given = [o.position, o.rotation, o.twist, *(x for s in inp.arms for x in (s.q, s.qdot))]
+        for a in given:
+            a.setflags(write=False)
+        kept = [a.copy() for a in given]
+        output = compiled._compiled_step(inp)
+        assert output is not None
+        assert_same(output, reference.step(inp))
+        for a, b in zip(given, kept, strict=True):
+            np.testing.assert_array_equal(a, b)
 
 
 def test_a_reflected_rotation_is_solved_at_the_measured_rotation_like_the_reference() -> None:
@@ -436,7 +527,7 @@ def test_the_kernel_refuses_what_it_would_index_out_of_bounds(
         captured.append(args)
         return int(kernel(*args))
 
-    monkeypatch.setattr(tick_kernel, "tick", spy)
+    monkeypatch.setitem(tick_kernel._compiled, len(compiled.arms), spy)  # the entry point
     assert compiled._compiled_step(next(inputs(compiled, 1))) is not None
     args = list(captured[0])
     assert len(args) == len(_LEADING) + len(tick_kernel.PER_ARM)

@@ -476,7 +476,9 @@ class CooperativeController:
         decide (see its module docstring): then nothing has changed and the reference runs.
 
         The kernel checks every shape and value it takes; what is checked here is what the
-        estimator reads before the kernel runs, and what the kernel does not cover."""
+        estimator reads before the kernel runs, what the kernel does not cover, and the dtype
+        and number of dimensions of every array the kernel's entry point reads that the
+        controller did not make (Pinocchio's are float64 of fixed dimensions)."""
         assert tick_kernel is not None
         estimator, obj = self.estimator, self.obj
         exact = inp.contact_wrench_exact
@@ -489,16 +491,39 @@ class CooperativeController:
             return None
         if not ((type(t) is float or type(t) is np.float64) and math.isfinite(t)):
             return None
+        # The kernel's entry point reads every array as native float64 of its signature's
+        # dimensions, unchecked (tick_kernel.compile_for): the caller's arrays, checked.
+        F = _FLOAT64
+        try:
+            if not (
+                o.position.dtype is F
+                and o.position.ndim == 1
+                and o.rotation.dtype is F
+                and o.rotation.ndim == 2
+                and o.twist.dtype is F
+                and o.twist.ndim == 1
+                and des.position.dtype is F
+                and des.position.ndim == 1
+                and des.rotation.dtype is F
+                and des.rotation.ndim == 2
+                and des.twist.dtype is F
+                and des.twist.ndim == 1
+                and des.accel.dtype is F
+                and des.accel.ndim == 1
+                and (exact is None or (exact.dtype is F and exact.ndim == 1))
+            ):
+                return None
+        except AttributeError:  # not an array: the reference names it
+            return None
         body = self._body_frame()
         if body is None:
             return None
         arms, states, grasps = self.arms, inp.arms, self.grasps
-        n = len(arms)
         nvs = [a.nv for a in arms]
         layout = self._layout
         if layout is None or layout.nvs != nvs:  # the arms were replaced
-            tick_kernel.compile_for(n)  # done at construction, unless their number changed
             layout = self._layout = tick_kernel.Layout(nvs)
+        n = layout.n
 
         # The kernel's per-arm arguments (tick_kernel.PER_ARM), a row per arm; the live
         # attributes and arrays, every tick (they may be replaced or edited at any time, as
@@ -506,16 +531,31 @@ class CooperativeController:
         rows = []
         for arm, state, grasp in zip(arms, states, grasps, strict=True):
             q, qdot = state.q, state.qdot
+            wrench, r = state.wrench_on_object, grasp.r_com_to_grasp_body
+            R_grasp = grasp.rotation_object_to_grasp
             if not (type(q) is np.ndarray and type(qdot) is np.ndarray):
                 return None
             if q.shape != arm._shape or qdot.shape != arm._shape:
                 return None  # Pinocchio would refuse them: the reference names the arm
+            try:
+                if not (
+                    q.dtype is F
+                    and qdot.dtype is F
+                    and wrench.dtype is F
+                    and wrench.ndim == 1
+                    and r.ndim == 1  # its dtype: _body_frame
+                    and R_grasp.dtype is F
+                    and R_grasp.ndim == 2
+                ):
+                    return None
+            except AttributeError:
+                return None
             pose, jdot, J, H_inv, h = arm.pinocchio_terms(q, qdot)
             rows.append(
                 (
-                    state.wrench_on_object,
-                    grasp.r_com_to_grasp_body,
-                    grasp.rotation_object_to_grasp,
+                    wrench,
+                    r,
+                    R_grasp,
                     q,
                     qdot,
                     pose,
@@ -544,7 +584,9 @@ class CooperativeController:
             accel = _ZEROS6 if estimate is None else estimate
         distribution = body.body
         try:
-            status = tick_kernel.tick(
+            if not (accel.dtype is F and accel.ndim == 1):  # the estimator's history
+                raise TypeError
+            status = layout.kernel(
                 out,
                 clipped,
                 _LAW_CODES[self.law],
@@ -563,7 +605,7 @@ class CooperativeController:
                 *self._kernel_constants(body),
                 *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
             )
-        except TypeError:  # an argument of a type the kernel does not take (a list, float32)
+        except (AttributeError, TypeError):  # an argument of a type the kernel does not take
             status = tick_kernel.NOT_TYPED
         if status != tick_kernel.OK:
             estimator.restore(snapshot)

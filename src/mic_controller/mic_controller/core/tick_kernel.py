@@ -36,6 +36,7 @@ from __future__ import annotations
 
 import itertools
 import math
+from collections.abc import Callable
 
 import numpy as np
 from numba import njit, types
@@ -99,12 +100,15 @@ class Layout:
     F_e_int, the end-effector errors and their rates; then the efforts (sum of nv) saturated,
     then unsaturated. ``efforts``, ``raw`` and ``joints`` are each arm's slices of the
     saturated and unsaturated efforts in the float buffer and of the clipped-joint mask.
+    ``kernel`` is :func:`tick` for this many arms, without numba's dispatcher (see
+    :func:`compile_for`: the caller checks its arrays' dtypes and dimensions).
     """
 
-    __slots__ = ("efforts", "efforts_at", "joints", "n", "nv_total", "nvs", "raw", "size")
+    __slots__ = ("efforts", "efforts_at", "joints", "kernel", "n", "nv_total", "nvs", "raw", "size")
 
     def __init__(self, nvs: list[int]) -> None:
         self.n = len(nvs)
+        self.kernel = compile_for(self.n)
         self.nvs = list(nvs)
         self.nv_total = sum(nvs)
         ends = np.cumsum([0, *nvs]).tolist()
@@ -763,22 +767,33 @@ def signature(n_arms: int) -> Signature:
     )  # fmt: skip
 
 
-_compiled: set[int] = set()
+_compiled: dict[int, Callable[..., int]] = {}
 
 
-def compile_for(n_arms: int) -> None:
+def compile_for(n_arms: int) -> Callable[..., int]:
     """Compile :func:`tick` for ``n_arms`` arms, or load it from numba's cache (seconds the
     first time on a machine, then about 0.1 s): done when a controller is built, so that no
-    tick waits for the compiler. Afterwards the kernel takes no other argument types (a
-    call with others raises TypeError: the caller falls back to the reference)."""
-    if n_arms in _compiled:
-        return
-    tick.disable_compile(False)
-    try:
-        tick.compile(signature(n_arms))
-    finally:
-        tick.disable_compile(True)
-    _compiled.add(n_arms)
+    tick waits for the compiler. Afterwards :func:`tick` takes no other argument types (a
+    call with others raises TypeError: the caller falls back to the reference).
+
+    Returns the compiled code's entry point, which a tick calls without numba's dispatcher:
+    the dispatcher types every argument and picks the signature, ~4 us a tick for these 30
+    arguments (9 us after 1 ms asleep), twice what the kernel's arithmetic costs. The entry
+    point only unboxes: it refuses a non-array or an array of another item size (TypeError),
+    but reads any other array as the signature says -- an int64 or big-endian array as
+    float64, and one of more dimensions past the end of its own descriptor. The caller
+    checks that every array it did not make is native float64 with the signature's number
+    of dimensions (shapes and values the kernel checks)."""
+    entry = _compiled.get(n_arms)
+    if entry is None:
+        sig = signature(n_arms)
+        tick.disable_compile(False)
+        try:
+            tick.compile(sig)
+        finally:
+            tick.disable_compile(True)
+        entry = _compiled[n_arms] = tick.overloads[sig.args].entry_point  # type: ignore[attr-defined]
+    return entry
 
 
 def pack_constants(

@@ -121,71 +121,82 @@ class Layout:
 
 
 @njit(cache=True)
-def _mv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A x, in loops: for these sizes cheaper than a BLAS call."""
-    y = np.zeros(A.shape[0])
+def _mv(A: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+    """y = A x, in loops: for these sizes cheaper than a BLAS call. Like every helper here,
+    it writes into an array it is given (the tick allocates its scratch once, see tick)."""
     for i in range(A.shape[0]):
         acc = 0.0
         for j in range(A.shape[1]):
             acc += A[i, j] * x[j]
         y[i] = acc
-    return y
 
 
 @njit(cache=True)
-def _affine(A: np.ndarray, x: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """A x + b."""
-    y = b.copy()
+def _affine(A: np.ndarray, x: np.ndarray, b: np.ndarray, y: np.ndarray) -> None:
+    """y = A x + b (y may be b)."""
     for i in range(A.shape[0]):
+        acc = b[i]
         for j in range(A.shape[1]):
-            y[i] += A[i, j] * x[j]
-    return y
+            acc += A[i, j] * x[j]
+        y[i] = acc
 
 
 @njit(cache=True)
-def _feedback(K_d: np.ndarray, e_rate: np.ndarray, K_p: np.ndarray, e: np.ndarray) -> np.ndarray:
-    """k_d e' + k_p e (6-vectors, 6 x 6 gains)."""
-    y = np.zeros(6)
+def _feedback(
+    K_d: np.ndarray, e_rate: np.ndarray, K_p: np.ndarray, e: np.ndarray, y: np.ndarray
+) -> None:
+    """y = k_d e' + k_p e (6-vectors, 6 x 6 gains)."""
     for i in range(6):
+        acc = 0.0
         for j in range(6):
-            y[i] += K_d[i, j] * e_rate[j] + K_p[i, j] * e[j]
-    return y
+            acc += K_d[i, j] * e_rate[j] + K_p[i, j] * e[j]
+        y[i] = acc
 
 
 @njit(cache=True)
-def _mtv(A: np.ndarray, x: np.ndarray) -> np.ndarray:
-    """A^T x."""
-    y = np.zeros(A.shape[1])
+def _mtv(A: np.ndarray, x: np.ndarray, y: np.ndarray) -> None:
+    """y = A^T x."""
+    y[:] = 0.0
     for i in range(A.shape[0]):
         xi = x[i]
         for j in range(A.shape[1]):
             y[j] += A[i, j] * xi
-    return y
 
 
 @njit(cache=True)
-def _mm(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A B."""
-    C = np.zeros((A.shape[0], B.shape[1]))
+def _mm(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> None:
+    """C = A B."""
+    C[:, :] = 0.0
     for i in range(A.shape[0]):
         for k in range(A.shape[1]):
             a = A[i, k]
             for j in range(B.shape[1]):
                 C[i, j] += a * B[k, j]
-    return C
 
 
 @njit(cache=True)
-def _mmt(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """A B^T."""
-    C = np.empty((A.shape[0], B.shape[0]))
+def _mmt(A: np.ndarray, B: np.ndarray, C: np.ndarray) -> None:
+    """C = A B^T."""
     for i in range(A.shape[0]):
         for j in range(B.shape[0]):
             acc = 0.0
             for k in range(A.shape[1]):
                 acc += A[i, k] * B[j, k]
             C[i, j] = acc
-    return C
+
+
+@njit(cache=True)
+def _vector(work: np.ndarray, at: int, size: int) -> tuple[np.ndarray, int]:
+    """The next ``size`` entries of the scratch ``work`` from ``at``, and where the ones
+    after them start."""
+    return work[at : at + size], at + size
+
+
+@njit(cache=True)
+def _matrix(work: np.ndarray, at: int, rows: int, cols: int) -> tuple[np.ndarray, int]:
+    """The next rows x cols entries of the scratch ``work`` from ``at``, as a matrix, and
+    where the ones after them start."""
+    return work[at : at + rows * cols].reshape((rows, cols)), at + rows * cols
 
 
 @njit(cache=True)
@@ -310,15 +321,6 @@ def _constants_fit(c: np.ndarray, nv: int) -> bool:
 
 
 @njit(cache=True)
-def _indices(c: np.ndarray, at: int, count: int) -> np.ndarray:
-    """c[at : at + count] as indices (whole numbers, checked by _shapes_fit)."""
-    index = np.empty(count, dtype=np.intp)
-    for k in range(count):
-        index[k] = int(c[at + k])
-    return index
-
-
-@njit(cache=True)
 def _proper(R: np.ndarray) -> bool:
     """R R^T = 1 to within ORTHONORMAL_TOLERANCE, and det R > 0 (laws._checked_object)."""
     for i in range(3):
@@ -355,36 +357,37 @@ def _log3_of_product(Ra: np.ndarray, Rb: np.ndarray, out: np.ndarray, at: int) -
 
 
 @njit(cache=True)
-def _is_range(index: np.ndarray, size: int) -> bool:
-    """index is 0, 1, ..., size - 1."""
-    if index.shape[0] != size:
+def _is_range(c: np.ndarray, at: int, count: int, size: int) -> bool:
+    """c[at : at + count] is 0, 1, ..., size - 1."""
+    if count != size:
         return False
     for k in range(size):  # noqa: SIM110 - a loop compiles to less than all() of a generator
-        if index[k] != k:
+        if c[at + k] != k:
             return False
     return True
 
 
 @njit(cache=True)
-def _reordered(J, H_inv, h, index):  # type: ignore[no-untyped-def]
-    """J's columns, H^-1's rows and columns and h's entries in command order."""
-    nv = index.shape[0]
+def _reordered(J, H_inv, h, c, nv):  # type: ignore[no-untyped-def]
+    """J's columns, H^-1's rows and columns and h's entries in command order: joint a is
+    Pinocchio's c[4 + a] (ArmModel.kernel_constants; whole numbers, checked by _shapes_fit)."""
     J_c = np.empty((6, nv))
     H_inv_c = np.empty((nv, nv))
     h_c = np.empty(nv)
     for a in range(nv):
-        h_c[a] = h[index[a]]
+        ia = int(c[4 + a])
+        h_c[a] = h[ia]
         for row in range(6):
-            J_c[row, a] = J[row, index[a]]
+            J_c[row, a] = J[row, ia]
         for b in range(nv):
-            H_inv_c[a, b] = H_inv[index[a], index[b]]
+            H_inv_c[a, b] = H_inv[ia, int(c[4 + b])]
     return J_c, H_inv_c, h_c
 
 
 @njit(cache=True)
-def _rotate_triples(x: np.ndarray, R: np.ndarray, transpose: bool) -> np.ndarray:
-    """Every 3-vector of x turned by R (to the world: D x) or by R^T (to the body: D^T x)."""
-    y = np.empty_like(x)
+def _rotate_triples(x: np.ndarray, R: np.ndarray, transpose: bool, y: np.ndarray) -> None:
+    """y = every 3-vector of x turned by R (to the world: D x) or by R^T (to the body:
+    D^T x); y may be x."""
     for k in range(x.shape[0] // 3):
         a, b, c = x[3 * k], x[3 * k + 1], x[3 * k + 2]
         for i in range(3):
@@ -392,43 +395,40 @@ def _rotate_triples(x: np.ndarray, R: np.ndarray, transpose: bool) -> np.ndarray
                 y[3 * k + i] = R[0, i] * a + R[1, i] * b + R[2, i] * c
             else:
                 y[3 * k + i] = R[i, 0] * a + R[i, 1] * b + R[i, 2] * c
-    return y
 
 
 @njit(cache=True)
-def _cholesky_inverse(A: np.ndarray) -> tuple[np.ndarray, bool]:
-    """A^-1 of a symmetric positive-definite A through A = L L^T; False if A is not."""
+def _cholesky_inverse(A: np.ndarray, L: np.ndarray, Li: np.ndarray, inverse: np.ndarray) -> bool:
+    """inverse = A^-1 of a symmetric positive-definite A through A = L L^T (L and its
+    inverse Li: scratch, of A's shape, lower triangles only); False if A is not."""
     m = A.shape[0]
-    L = np.zeros((m, m))
     for j in range(m):
         s = A[j, j]
         for k in range(j):
             s -= L[j, k] * L[j, k]
         if not s > 0.0:
-            return L, False
+            return False
         L[j, j] = math.sqrt(s)
         for i in range(j + 1, m):
             s = A[i, j]
             for k in range(j):
                 s -= L[i, k] * L[j, k]
             L[i, j] = s / L[j, j]
-    Li = np.zeros((m, m))  # L^-1, lower triangular
-    for j in range(m):
+    for j in range(m):  # L^-1, lower triangular
         Li[j, j] = 1.0 / L[j, j]
         for i in range(j + 1, m):
             s = 0.0
             for k in range(j, i):
                 s -= L[i, k] * Li[k, j]
             Li[i, j] = s / L[i, i]
-    inverse = np.empty((m, m))  # A^-1 = L^-T L^-1, exactly symmetric
-    for i in range(m):
+    for i in range(m):  # A^-1 = L^-T L^-1, exactly symmetric
         for j in range(i, m):
             s = 0.0
             for k in range(j, m):
                 s += Li[k, i] * Li[k, j]
             inverse[i, j] = s
             inverse[j, i] = s
-    return inverse, True
+    return True
 
 
 @njit(cache=True)
@@ -536,9 +536,31 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     ee_m_des_inv, ee_k_d, ee_k_p = impedances[3], impedances[4], impedances[5]
     G_bT, G_pinv_b, null_b = distribution[:, :6], distribution[:, 6:12], distribution[:, 12:]
 
+    # The tick's scratch, allocated once (a new array for every intermediate was 58
+    # allocations a tick): the object level's, then one arm's, reused arm after arm.
+    nv_total, arm_size = 0, 0
+    for i in range(n):
+        nv, m = qs[i].shape[0], int(arm_constants[i][1])
+        nv_total += nv
+        arm_size = max(arm_size, m * nv + 4 * m * m + 6 * m + 2 * nv + 36)
+    work = np.empty(84 + 18 * n + arm_size)
+    M, w_at = _matrix(work, 0, 6, 6)
+    I_w, w_at = _matrix(work, w_at, 3, 3)
+    R_I, w_at = _matrix(work, w_at, 3, 3)
+    F_w, w_at = _vector(work, w_at, 6)
+    F_o, w_at = _vector(work, w_at, 6)
+    net, w_at = _vector(work, w_at, 6)
+    feedback, w_at = _vector(work, w_at, 6)
+    compliance, w_at = _vector(work, w_at, 6)
+    F_e_meas, w_at = _vector(work, w_at, 6 * n)
+    triples, w_at = _vector(work, w_at, 6 * n)
+    body, w_at = _vector(work, w_at, 6 * n)
+    arm_work = w_at
+
     # M, F_w, F_o (Eq. 4a): I_world = R I_body R^T.
-    I_w = _mmt(_mm(R, object_model[1:]), R)
-    M = np.zeros((6, 6))
+    _mm(R, object_model[1:], R_I)
+    _mmt(R_I, R, I_w)
+    M[:, :] = 0.0
     for i in range(3):
         M[i, i] = mass
         for j in range(3):
@@ -546,19 +568,19 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     Iw0 = I_w[0, 0] * w0 + I_w[0, 1] * w1 + I_w[0, 2] * w2
     Iw1 = I_w[1, 0] * w0 + I_w[1, 1] * w1 + I_w[1, 2] * w2
     Iw2 = I_w[2, 0] * w0 + I_w[2, 1] * w1 + I_w[2, 2] * w2
-    F_w = np.zeros(6)
+    F_w[:3] = 0.0
     F_w[3] = w1 * Iw2 - w2 * Iw1
     F_w[4] = w2 * Iw0 - w0 * Iw2
     F_w[5] = w0 * Iw1 - w1 * Iw0
-    F_o = np.zeros(6)
+    F_o[3:] = 0.0
     for i in range(3):
         F_o[i] = mass * object_model[0, i]
 
     # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b).
-    accel = out[ACCEL_ESTIMATE:OBJECT]
+    accel, F_c = out[ACCEL_ESTIMATE:OBJECT], out[18:24]
     if contact_mode == CONTACT_GIVEN:
         accel[:] = 0.0
-        F_c = contact_given.copy()
+        F_c[:] = contact_given
     else:
         if contact_mode == CONTACT_EQ21_FD1:  # Eq. 20, first form (estimator fd1)
             if not dt > 0.0:  # cannot be: the estimator restarts when time does not advance
@@ -567,54 +589,53 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
                 accel[k] = (twist[k] - accel_estimate[k]) / dt
         else:
             accel[:] = accel_estimate
-        F_e_meas = np.empty(6 * n)
         for i in range(n):
             F_e_meas[6 * i : 6 * i + 6] = wrenches[i]
-        net = _rotate_triples(_mtv(G_bT, _rotate_triples(F_e_meas, R, True)), R, False)
-        F_c = _mv(M, accel)
+        _rotate_triples(F_e_meas, R, True, triples)
+        _mtv(G_bT, triples, net)
+        _rotate_triples(net, R, False, net)
+        _mv(M, accel, F_c)
         for k in range(6):
             F_c[k] += F_w[k] - F_o[k] - net[k]
 
     # Object level (Eq. 5, 10-12), into out (see Layout).
-    e, e_rate = out[0:6], out[6:12]
+    e, e_rate, a_obj, w_req = out[0:6], out[6:12], out[12:18], out[24:30]
     for k in range(3):
         e[k] = des_position[k] - position[k]
     if not _log3_of_product(des_rotation, R, e, 3):
         return HALF_TURN
     for k in range(6):
         e_rate[k] = des_twist[k] - twist[k]
-    feedback = _feedback(obj_k_d, e_rate, obj_k_p, e)
+    _feedback(obj_k_d, e_rate, obj_k_p, e, feedback)
     for k in range(6):
         feedback[k] += F_c[k]
-    a_obj = _affine(obj_m_des_inv, feedback, des_accel)  # Eq. 19
+    _affine(obj_m_des_inv, feedback, des_accel, a_obj)  # Eq. 19
     # The braces of Eq. 10 (the impedance baseline shares only the weight).
     if law == LAW_IMPEDANCE:
-        w_req = -F_o
+        for k in range(6):
+            w_req[k] = -F_o[k]
     else:
-        w_req = _mv(M, a_obj)
+        _mv(M, a_obj, w_req)
         for k in range(6):
             w_req[k] += F_w[k] - F_c[k] - F_o[k]
-    F_e_req = _rotate_triples(_mv(G_pinv_b, _rotate_triples(w_req, R, True)), R, False)  # Eq. 11
+    F_e_req = out[OBJECT : OBJECT + 6 * n]
+    _rotate_triples(w_req, R, True, net)  # Eq. 11
+    _mv(G_pinv_b, net, body)
+    _rotate_triples(body, R, False, F_e_req)
     F_e_int = out[OBJECT + 6 * n : OBJECT + 12 * n]
     F_e_int[:] = 0.0
     if squeeze_body.shape[0] > 0:  # the squeeze lines turn with the body (Eq. 11):
         # (1 - G# G) D F_int,body = D (1 - G#_b G_b) D^T D F_int,body = D (1 - G#_b G_b) F_int,body
-        F_e_int[:] = _rotate_triples(_mv(null_b, squeeze_body), R, False)
+        _mv(null_b, squeeze_body, body)
+        _rotate_triples(body, R, False, F_e_int)
         for k in range(6 * n):
             F_e_req[k] += F_e_int[k]
-    out[12:18] = a_obj
-    out[18:24] = F_c
-    out[24:30] = w_req
-    out[OBJECT : OBJECT + 6 * n] = F_e_req
     ee_error = out[OBJECT + 12 * n : OBJECT + 18 * n]
     ee_error_rate = out[OBJECT + 18 * n : OBJECT + 24 * n]
     efforts_at = OBJECT + 24 * n
-    nv_total = 0
-    for i in range(n):
-        nv_total += qs[i].shape[0]
     raw_at = efforts_at + nv_total
 
-    compliance = _mv(ee_m_des_inv, F_c)  # Eq. 15b: the end-effector impedance's M_des^-1 F_c_hat
+    _mv(ee_m_des_inv, F_c, compliance)  # Eq. 15b: the end-effector impedance's M_des^-1 F_c_hat
     Rd = des_rotation
     dv0, dv1, dv2 = des_twist[0], des_twist[1], des_twist[2]
     dw0, dw1, dw2 = des_twist[3], des_twist[4], des_twist[5]
@@ -623,24 +644,42 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         q, qdot, pose, c = qs[i], qdots[i], poses[i], arm_constants[i]
         nv, m = q.shape[0], int(c[1])
         axes_at, rest_at, limits_at, mean_at, _ = _constants_layout(nv, m)
-        index, axes = _indices(c, 4, nv), _indices(c, axes_at, m)
+        JH_inv, w_at = _matrix(work, arm_work, m, nv)
+        A, w_at = _matrix(work, w_at, m, m)
+        task_inertia, w_at = _matrix(work, w_at, m, m)
+        L, w_at = _matrix(work, w_at, m, m)
+        L_inv, w_at = _matrix(work, w_at, m, m)
+        ee_rotation_des, w_at = _matrix(work, w_at, 3, 3)
+        bias, w_at = _vector(work, w_at, m)
+        task_bias, w_at = _vector(work, w_at, m)
+        Q, w_at = _vector(work, w_at, m)
+        a_t, w_at = _vector(work, w_at, m)
+        JH_inv_tau0, w_at = _vector(work, w_at, m)
+        Q_null, w_at = _vector(work, w_at, m)
+        tau0, w_at = _vector(work, w_at, nv)
+        tau, w_at = _vector(work, w_at, nv)
+        ee_twist, w_at = _vector(work, w_at, 6)
+        a_ee, w_at = _vector(work, w_at, 6)
+        accel_des, w_at = _vector(work, w_at, 6)
+        ee_feedback, w_at = _vector(work, w_at, 6)
+        r, w_at = _vector(work, w_at, 3)
         # Command order and task rows (ArmModel.compute); Pinocchio's own arrays where they
         # are in that order already.
         J, H_inv, h = jacobians[i], mass_matrix_invs[i], biases[i]
-        if not _is_range(index, nv):
-            J, H_inv, h = _reordered(J, H_inv, h, index)
-        all_axes = _is_range(axes, 6)
+        if not _is_range(c, 4, nv, nv):
+            J, H_inv, h = _reordered(J, H_inv, h, c, nv)
+        all_axes = _is_range(c, axes_at, m, 6)
         J_t, jdot_t = J, jdot_qdots[i]
         if not all_axes:
             J_t = np.empty((m, nv))
             jdot_t = np.empty(m)
             for k in range(m):
-                J_t[k] = J[axes[k]]
-                jdot_t[k] = jdot_qdots[i][axes[k]]
-        JH_inv = _mm(J_t, H_inv)  # J H^-1
-        A = _mmt(JH_inv, J_t)  # J H^-1 J^T
-        task_inertia, positive = _cholesky_inverse(A)  # H~ (Eq. 2), undamped
-        if not positive:
+                axis = int(c[axes_at + k])
+                J_t[k] = J[axis]
+                jdot_t[k] = jdot_qdots[i][axis]
+        _mm(J_t, H_inv, JH_inv)  # J H^-1
+        _mmt(JH_inv, J_t, A)  # J H^-1 J^T
+        if not _cholesky_inverse(A, L, L_inv, task_inertia):  # H~ (Eq. 2), undamped
             return DAMPING
         # trace(D A^-1) >= 1 / s_min (arm_model._damped_inverse), D = P diag(A): P the
         # block-mean operator, m x m by rows in the constants
@@ -652,10 +691,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
             bound += mean * task_inertia[k, k]
         if not SINGULAR_RATIO * bound < 1.0:
             return DAMPING
-        bias = _mv(JH_inv, h)
+        _mv(JH_inv, h, bias)
         for k in range(m):
             bias[k] -= jdot_t[k]
-        task_bias = _mv(task_inertia, bias)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
+        _mv(task_inertia, bias, task_bias)  # C~ = H~ (J H^-1 h - J' q'), Eq. 2
 
         # The end-effector's share of the desired motion (Eq. 16) and its error.
         rb = r_body[i]
@@ -666,10 +705,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         ee_error[at] = des_position[0] + p0 - pose[0, 3]
         ee_error[at + 1] = des_position[1] + p1 - pose[1, 3]
         ee_error[at + 2] = des_position[2] + p2 - pose[2, 3]
-        ee_rotation_des = _mm(Rd, rotation_object_to_grasp[i])
+        _mm(Rd, rotation_object_to_grasp[i], ee_rotation_des)
         if not _log3_of_product(ee_rotation_des, pose[:3, :3], ee_error, at + 3):
             return HALF_TURN
-        ee_twist = _mv(J, qdot)
+        _mv(J, qdot, ee_twist)
         ee_error_rate[at] = dv0 + (dw1 * p2 - dw2 * p1) - ee_twist[0]
         ee_error_rate[at + 1] = dv1 + (dw2 * p0 - dw0 * p2) - ee_twist[1]
         ee_error_rate[at + 2] = dv2 + (dw0 * p1 - dw1 * p0) - ee_twist[2]
@@ -679,42 +718,40 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
 
         # The motion part Q_m(i): where the laws differ (laws.py, module docstring).
         if law == LAW_OIC:  # a_obj at the grasp point, measured object state
-            r = _mv(R, rb)
-            a_ee = _point_acceleration(a_obj, w0, w1, w2, r[0], r[1], r[2])
+            _mv(R, rb, r)
+            _point_acceleration(a_obj, w0, w1, w2, r[0], r[1], r[2], a_ee)
         else:
             e_i, e_rate_i = ee_error[at : at + 6], ee_error_rate[at : at + 6]
-            accel_des = _point_acceleration(des_accel, dw0, dw1, dw2, p0, p1, p2)
-            a_ee = _affine(ee_m_des_inv, _feedback(ee_k_d, e_rate_i, ee_k_p, e_i), accel_des)
+            _point_acceleration(des_accel, dw0, dw1, dw2, p0, p1, p2, accel_des)
+            _feedback(ee_k_d, e_rate_i, ee_k_p, e_i, ee_feedback)
+            _affine(ee_m_des_inv, ee_feedback, accel_des, a_ee)
             if law == LAW_MIC:  # T(r_i) M_des^-1 F_c_hat (Eq. 15b)
-                r = _mv(R, rb)
+                _mv(R, rb, r)
                 a_ee[0] += compliance[0] - (r[1] * compliance[5] - r[2] * compliance[4])
                 a_ee[1] += compliance[1] - (r[2] * compliance[3] - r[0] * compliance[5])
                 a_ee[2] += compliance[2] - (r[0] * compliance[4] - r[1] * compliance[3])
                 for k in range(3, 6):
                     a_ee[k] += compliance[k]
-        if not all_axes:
-            a_t = np.empty(m)
-            for k in range(m):
-                a_t[k] = a_ee[axes[k]]
-            a_ee = a_t
-        Q = _affine(task_inertia, a_ee, task_bias)  # Q_m = H~ x~_cmd'' + C~ ...
         for k in range(m):
-            Q[k] += F_e_req[at + axes[k]]  # ... + Q_f(i) (Eq. 12)
+            a_t[k] = a_ee[int(c[axes_at + k])]
+        _affine(task_inertia, a_t, task_bias, Q)  # Q_m = H~ x~_cmd'' + C~ ...
+        for k in range(m):
+            Q[k] += F_e_req[at + int(c[axes_at + k])]  # ... + Q_f(i) (Eq. 12)
 
         # tau = J^T Q (+ the posture torque in the dynamically consistent null space).
         stiffness, damping = c[2], c[3]
         if nv > m and (stiffness > 0.0 or damping > 0.0):
-            tau0 = np.empty(nv)
             for a in range(nv):
                 tau0[a] = stiffness * (c[rest_at + a] - q[a]) - damping * qdot[a]
-            Q_null = _mv(task_inertia, _mv(JH_inv, tau0))  # Jbar^T tau_0
+            _mv(JH_inv, tau0, JH_inv_tau0)
+            _mv(task_inertia, JH_inv_tau0, Q_null)  # Jbar^T tau_0
             for k in range(m):
                 Q[k] -= Q_null[k]
-            tau = _mtv(J_t, Q)
+            _mtv(J_t, Q, tau)
             for a in range(nv):
                 tau[a] += tau0[a]
         else:
-            tau = _mtv(J_t, Q)
+            _mtv(J_t, Q, tau)
         if not _finite(tau):
             return NONFINITE_EFFORT
         for a in range(nv):
@@ -730,16 +767,14 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
 
 
 @njit(cache=True)
-def _point_acceleration(accel, w0, w1, w2, r0, r1, r2):  # type: ignore[no-untyped-def]
-    """(a + alpha x r + w x (w x r), alpha): trajectory.grasp_point_acceleration."""
+def _point_acceleration(accel, w0, w1, w2, r0, r1, r2, y):  # type: ignore[no-untyped-def]
+    """y = (a + alpha x r + w x (w x r), alpha): trajectory.grasp_point_acceleration."""
     a0, a1, a2, b0, b1, b2 = accel[0], accel[1], accel[2], accel[3], accel[4], accel[5]
     c0, c1, c2 = w1 * r2 - w2 * r1, w2 * r0 - w0 * r2, w0 * r1 - w1 * r0
-    result = np.empty(6)
-    result[0] = a0 + (b1 * r2 - b2 * r1) + (w1 * c2 - w2 * c1)
-    result[1] = a1 + (b2 * r0 - b0 * r2) + (w2 * c0 - w0 * c2)
-    result[2] = a2 + (b0 * r1 - b1 * r0) + (w0 * c1 - w1 * c0)
-    result[3], result[4], result[5] = b0, b1, b2
-    return result
+    y[0] = a0 + (b1 * r2 - b2 * r1) + (w1 * c2 - w2 * c1)
+    y[1] = a1 + (b2 * r0 - b0 * r2) + (w2 * c0 - w0 * c2)
+    y[2] = a2 + (b0 * r1 - b1 * r0) + (w0 * c1 - w1 * c0)
+    y[3], y[4], y[5] = b0, b1, b2
 
 
 _F1 = types.Array(types.float64, 1, "A")

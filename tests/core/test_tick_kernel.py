@@ -259,6 +259,29 @@ def test_edits_between_ticks_reach_the_compiled_tick() -> None:
     assert pair[0].step(next(inputs(pair[0], 1))).any_saturated
 
 
+@pytest.mark.parametrize("value", [0.03, -0.0, np.nan])
+def test_a_grasp_point_edited_in_place_reaches_the_compiled_tick(value: float) -> None:
+    """The kernel compares the grasp points with those the body-frame distribution was
+    solved for (GRASP_CHANGED): an edit is solved again and computed by the kernel in the
+    same tick; a NaN gets the reference's error."""
+    grasps = [Grasp(g.r_com_to_grasp_body.copy(), g.rotation_object_to_grasp) for g in GRASPS]
+    pair = make_pair(mode="exact", squeeze=SQUEEZE, grasps=grasps)
+    run_both(pair, ticks=2)
+    inp = next(inputs(pair[1], 1, seed=3))
+    grasps[1].r_com_to_grasp_body[1] = value  # both controllers hold these grasps
+    if np.isnan(value):
+        messages = []
+        for c in pair:
+            with pytest.raises(ValueError) as info:
+                c.step(inp)
+            messages.append(str(info.value))
+        assert messages[0] == messages[1]
+        return
+    output = pair[0]._compiled_step(inp)
+    assert output is not None
+    assert_same(output, pair[1].step(inp))
+
+
 def test_arms_replaced_by_as_many_with_other_joints_agree_with_the_reference() -> None:
     """The kernel's output buffer follows the arms: two 7-DOF arms, then two 1-DOF ones."""
     pair = make_pair(mode="exact")

@@ -225,6 +225,7 @@ class CooperativeController:
     # and each arm's effort clip bounds: kept between ticks.
     _body_key: list[object] | None = field(default=None, init=False, repr=False, compare=False)
     _body: BodyFrameDistribution | None = field(default=None, init=False, repr=False, compare=False)
+    _body_unweighted: bool = field(default=False, init=False, repr=False, compare=False)
     _squeeze_key: tuple[SqueezeSetpoint, BodyFrameDistribution] | None = field(
         default=None, init=False, repr=False, compare=False
     )
@@ -295,6 +296,7 @@ class CooperativeController:
                 [g.r_com_to_grasp_body for g in self.grasps], weight
             )
             self._body_key = key
+            self._body_unweighted = weight is None
         return self._body
 
     def step(self, inp: ControllerInput) -> ControlOutput:
@@ -462,6 +464,7 @@ class CooperativeController:
             object_model, packed, impedances = tick_kernel.pack_constants(
                 obj.gravity_world,
                 obj.inertia_body,
+                body.r_body,
                 distribution.G,
                 distribution.G_pinv,
                 distribution.null_projector,
@@ -515,9 +518,11 @@ class CooperativeController:
                 return None
         except AttributeError:  # not an array: the reference names it
             return None
-        body = self._body_frame()
-        if body is None:
-            return None
+        body = self._body
+        if not (body is not None and self.weight is None and self._body_unweighted):
+            body = self._body_frame()  # else the kernel compares the grasps (GRASP_CHANGED)
+            if body is None:
+                return None
         arms, states, grasps = self.arms, inp.arms, self.grasps
         nvs = [a.nv for a in arms]
         layout = self._layout
@@ -543,7 +548,8 @@ class CooperativeController:
                     and qdot.dtype is F
                     and wrench.dtype is F
                     and wrench.ndim == 1
-                    and r.ndim == 1  # its dtype: _body_frame
+                    and r.dtype is F
+                    and r.ndim == 1
                     and R_grasp.dtype is F
                     and R_grasp.ndim == 2
                 ):
@@ -609,6 +615,8 @@ class CooperativeController:
             status = tick_kernel.NOT_TYPED
         if status != tick_kernel.OK:
             estimator.restore(snapshot)
+            if status == tick_kernel.GRASP_CHANGED and self._body_frame() is not body:
+                return self._compiled_step(inp)  # with the distribution solved again
             return None
         # Views of the buffer, laid out as tick_kernel.Layout says (slices: iterating a
         # reshaped array costs twice as much).
@@ -631,12 +639,12 @@ class CooperativeController:
             distribution.condition_number,
             distribution.regularization,
         )
-        return ControlOutput(
-            [out[s] for s in layout.efforts],
-            [out[s] for s in layout.raw],
-            [clipped[s] for s in layout.joints],
-            diagnostics,
-        )
+        efforts, raw, saturated = [], [], []
+        for effort_at, raw_at, joints_at in layout.arms:  # cheaper than three comprehensions
+            efforts.append(out[effort_at])
+            raw.append(out[raw_at])
+            saturated.append(clipped[joints_at])
+        return ControlOutput(efforts, raw, saturated, diagnostics)
 
     @staticmethod
     def _task_wrench(arm: ArmModel, terms: ArmTerms, accel_world: FloatArray) -> FloatArray:

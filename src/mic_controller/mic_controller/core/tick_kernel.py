@@ -19,7 +19,9 @@ kernel says it cannot decide (its status):
   ``ORTHONORMAL_TOLERANCE`` with determinant +1 (the body-frame distribution needs it; the
   reference solves Eq. 9 at the measured rotation, or names a matrix that is no rotation);
 - ``NONFINITE_EFFORT``: the law produced a non-finite effort (the reference raises
-  NonFiniteEffortError naming the arm).
+  NonFiniteEffortError naming the arm);
+- ``GRASP_CHANGED``: a grasp point is no longer the one the body-frame distribution was
+  solved for (the reference solves it again).
 
 What the kernel covers, the controller checks before calling it (see
 ``CooperativeController._compiled_step``): the grasp distribution solved once in the body
@@ -50,6 +52,7 @@ NONFINITE_EFFORT = 4
 IMPROPER_ROTATION = 5
 BAD_SHAPE = 6
 NOT_TYPED = 7  # set by the caller: arguments of types the kernel does not take
+GRASP_CHANGED = 8
 
 LAW_MIC = 0
 LAW_OIC = 1
@@ -99,12 +102,24 @@ class Layout:
     each: F_e_req,
     F_e_int, the end-effector errors and their rates; then the efforts (sum of nv) saturated,
     then unsaturated. ``efforts``, ``raw`` and ``joints`` are each arm's slices of the
-    saturated and unsaturated efforts in the float buffer and of the clipped-joint mask.
+    saturated and unsaturated efforts in the float buffer and of the clipped-joint mask;
+    ``arms`` holds the three for each arm.
     ``kernel`` is :func:`tick` for this many arms, without numba's dispatcher (see
     :func:`compile_for`: the caller checks its arrays' dtypes and dimensions).
     """
 
-    __slots__ = ("efforts", "efforts_at", "joints", "kernel", "n", "nv_total", "nvs", "raw", "size")
+    __slots__ = (
+        "arms",
+        "efforts",
+        "efforts_at",
+        "joints",
+        "kernel",
+        "n",
+        "nv_total",
+        "nvs",
+        "raw",
+        "size",
+    )
 
     def __init__(self, nvs: list[int]) -> None:
         self.n = len(nvs)
@@ -118,6 +133,7 @@ class Layout:
         at += self.nv_total
         self.raw = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
         self.size = at + self.nv_total
+        self.arms = list(zip(self.efforts, self.raw, self.joints, strict=True))
 
 
 @njit(cache=True)
@@ -249,7 +265,7 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
         and distribution.shape[0] == 6 * n
         and distribution.shape[1] == 12 + 6 * n
         and (squeeze_body.shape[0] == 0 or squeeze_body.shape[0] == 6 * n)
-        and object_model.shape[0] == 4
+        and object_model.shape[0] == 4 + n
         and object_model.shape[1] == 3
         and impedances.shape[0] == 6
         and impedances.shape[1] == 6
@@ -470,8 +486,9 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
 
     ``contact_mode`` (CONTACT_*) says what ``contact_given`` (F_c_hat, CONTACT_GIVEN) and
     ``accel_estimate`` (x_hat'', or the previous twist for CONTACT_EQ21_FD1, with ``dt`` [s]
-    since it) hold. The object: its mass [kg] and ``object_model`` (4 x 3): gravity [m/s^2], then the
-    body-frame inertia [kg m^2]; ``distribution`` (6n x (12 + 6n)): G_b^T, G#_b and
+    since it) hold. The object: its mass [kg] and ``object_model`` ((4 + n) x 3): gravity
+    [m/s^2], the body-frame inertia [kg m^2], then the grasp points r_com_to_grasp_body [m]
+    the grasp distribution was solved for; ``distribution`` (6n x (12 + 6n)): G_b^T, G#_b and
     (1 - G#_b G_b) of the body-frame grasp distribution side by side; ``squeeze_body`` (6n):
     F_int in the body frame, empty for none; ``impedances`` (6 x 6 x 6): the object's M_des^-1,
     k_d, k_p, then the end-effectors'. Per arm (tuples, PER_ARM): the wrist wrench, the grasp
@@ -530,6 +547,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     for i in range(n):
         if not (_finite(wrenches[i]) and _finite(qs[i]) and _finite(qdots[i])):
             return NONFINITE_INPUT
+    for i in range(n):  # the grasps may be edited or replaced at any time
+        rb, solved_for = r_body[i], object_model[4 + i]
+        if not (rb[0] == solved_for[0] and rb[1] == solved_for[1] and rb[2] == solved_for[2]):
+            return GRASP_CHANGED
     R = rotation
     w0, w1, w2 = twist[3], twist[4], twist[5]
     obj_m_des_inv, obj_k_d, obj_k_p = impedances[0], impedances[1], impedances[2]
@@ -558,7 +579,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     arm_work = w_at
 
     # M, F_w, F_o (Eq. 4a): I_world = R I_body R^T.
-    _mm(R, object_model[1:], R_I)
+    _mm(R, object_model[1:4], R_I)
     _mmt(R_I, R, I_w)
     M[:, :] = 0.0
     for i in range(3):
@@ -834,14 +855,16 @@ def compile_for(n_arms: int) -> Callable[..., int]:
 def pack_constants(
     obj_gravity: np.ndarray,
     obj_inertia_body: np.ndarray,
+    r_body: np.ndarray,
     G_b: np.ndarray,
     G_pinv_b: np.ndarray,
     null_projector_b: np.ndarray,
     impedances: list[np.ndarray],
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """The kernel's ``object_model``, ``distribution`` and ``impedances`` (see :func:`tick`):
-    three arrays instead of eleven, for a controller to keep while its object, grasp
-    distribution and gains stay the same objects."""
-    object_model = np.vstack([obj_gravity.reshape(1, 3), obj_inertia_body])
+    three arrays instead of twelve, for a controller to keep while its object, grasp
+    distribution and gains stay the same objects. ``r_body`` (n x 3) [m]: the grasp points
+    the distribution G_b was solved for."""
+    object_model = np.vstack([obj_gravity.reshape(1, 3), obj_inertia_body, r_body])
     distribution = np.hstack([G_b.T, G_pinv_b, null_projector_b])
     return object_model, distribution, np.stack(impedances)

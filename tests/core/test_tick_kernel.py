@@ -263,7 +263,8 @@ def test_edits_between_ticks_reach_the_compiled_tick() -> None:
 def test_a_grasp_point_edited_in_place_reaches_the_compiled_tick(value: float) -> None:
     """The kernel compares the grasp points with those the body-frame distribution was
     solved for (GRASP_CHANGED): an edit is solved again and computed by the kernel in the
-    same tick; a NaN gets the reference's error."""
+    same tick; -0.0 for 0.0 compares equal (the distribution is the same, not solved again);
+    a NaN gets the reference's error."""
     grasps = [Grasp(g.r_com_to_grasp_body.copy(), g.rotation_object_to_grasp) for g in GRASPS]
     pair = make_pair(mode="exact", squeeze=SQUEEZE, grasps=grasps)
     run_both(pair, ticks=2)
@@ -376,6 +377,7 @@ def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
     for inp in good[:2]:
         assert_same(compiled.step(inp), reference.step(inp))
     bad = _bad(good[2], **changes)
+    assert compiled._compiled_step(bad) is None  # declined, the estimator as it was
     errors: list[str | None] = []
     outputs = []
     for c in (compiled, reference):
@@ -420,6 +422,58 @@ def test_arrays_the_entry_point_would_misread_leave_the_tick_to_the_reference(wh
             results.append(c.step(good[2]))
         except ValueError as exc:
             results.append(str(exc))
+    if isinstance(results[0], ControlOutput) and isinstance(results[1], ControlOutput):
+        assert_same(results[0], results[1])
+    else:
+        assert results[0] == results[1]
+
+
+def test_a_grasp_point_of_an_ndarray_subclass_is_left_to_the_reference() -> None:
+    """_body_frame takes only an ndarray: a subclass (a masked array, say) holding a new
+    point leaves the tick to the reference, which solves Eq. 9 at the measured rotation --
+    not a retry after retry of the compiled tick."""
+    compiled, reference = make_pair(mode="exact")
+    good = list(inputs(reference, 3))
+    for inp in good[:2]:
+        assert_same(compiled.step(inp), reference.step(inp))
+    moved = np.ma.masked_array(GRASPS[1].r_com_to_grasp_body + np.array([0.0, 0.03, 0.0]))
+    for c in (compiled, reference):
+        c.grasps = [GRASPS[0], Grasp(moved, GRASPS[1].rotation_object_to_grasp)]
+    assert compiled._compiled_step(good[2]) is None
+    assert_same(compiled.step(good[2]), reference.step(good[2]))
+
+
+@pytest.mark.parametrize(
+    "gains",
+    [
+        ImpedanceGains(  # the dataclass as it is, unchecked
+            np.eye(6, dtype=np.int64),
+            np.round(EE_GAINS.k_d).astype(np.int64),
+            np.round(EE_GAINS.k_p).astype(np.int64),
+            np.eye(6, dtype=np.int64),
+        ),
+        ImpedanceGains(EE_GAINS.m_des, EE_GAINS.k_d, EE_GAINS.k_p, EE_GAINS.m_des_inv[..., None]),
+    ],
+    ids=["int64", "3d"],
+)
+def test_gains_the_entry_point_would_misread_are_left_to_the_reference(
+    gains: ImpedanceGains,
+) -> None:
+    """Gains built without from_values are packed into the kernel's impedances as they
+    are: of another dtype or of other dimensions, the controller does not call the kernel
+    (the reference computes them or names them)."""
+    compiled, reference = make_pair(mode="exact")
+    inp = next(inputs(reference, 1))
+    results: list[ControlOutput | str] = []
+    for c in (compiled, reference):
+        c.ee_gains = gains
+        if gains.m_des_inv.dtype != np.float64:  # np.stack promotes to the widest of them
+            c.object_gains = gains
+        try:
+            results.append(c.step(inp))
+        except ValueError as exc:
+            results.append(str(exc))
+    assert compiled._compiled_step(inp) is None
     if isinstance(results[0], ControlOutput) and isinstance(results[1], ControlOutput):
         assert_same(results[0], results[1])
     else:
@@ -550,7 +604,8 @@ def test_the_kernel_refuses_what_it_would_index_out_of_bounds(
         captured.append(args)
         return int(kernel(*args))
 
-    monkeypatch.setitem(tick_kernel._compiled, len(compiled.arms), spy)  # the entry point
+    # In place of the entry point (the spy calls the dispatcher, which checks types).
+    monkeypatch.setitem(tick_kernel._compiled, len(compiled.arms), spy)
     assert compiled._compiled_step(next(inputs(compiled, 1))) is not None
     args = list(captured[0])
     assert len(args) == len(_LEADING) + len(tick_kernel.PER_ARM)

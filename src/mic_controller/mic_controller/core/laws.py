@@ -241,6 +241,7 @@ class CooperativeController:
     _constants: tuple[FloatArray, FloatArray, FloatArray, FloatArray] = field(
         default=(_EMPTY, _EMPTY, _EMPTY, _EMPTY), init=False, repr=False, compare=False
     )
+    _constants_typed: bool = field(default=False, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if len(self.arms) != len(self.grasps) or not self.arms:
@@ -443,11 +444,13 @@ class CooperativeController:
 
     def _kernel_constants(
         self, body: BodyFrameDistribution
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
         """The kernel's object model, grasp distribution, squeeze and impedances
         (tick_kernel.pack_constants), packed again when the object, the body-frame
         distribution, the squeeze or either gains are other objects than at the last tick
-        (none is edited in place: a change replaces it)."""
+        (none is edited in place: a change replaces it). None if they are not float64 arrays
+        of the dimensions the kernel's entry point reads them as (gains built without
+        ImpedanceGains.from_values may hold anything): the reference decides."""
         assert tick_kernel is not None
         og, eg, obj = self.object_gains, self.ee_gains, self.obj
         squeeze_body = self._squeeze_body(body) if self.squeeze.pairs else _EMPTY
@@ -461,18 +464,27 @@ class CooperativeController:
             and key[4] is squeeze_body
         ):
             distribution = body.body
-            object_model, packed, impedances = tick_kernel.pack_constants(
-                obj.gravity_world,
-                obj.inertia_body,
-                body.r_body,
-                distribution.G,
-                distribution.G_pinv,
-                distribution.null_projector,
-                [og.m_des_inv, og.k_d, og.k_p, eg.m_des_inv, eg.k_d, eg.k_p],
-            )
-            self._constants = (object_model, packed, squeeze_body, impedances)
+            try:
+                object_model, packed, impedances = tick_kernel.pack_constants(
+                    obj.gravity_world,
+                    obj.inertia_body,
+                    body.r_body,
+                    distribution.G,
+                    distribution.G_pinv,
+                    distribution.null_projector,
+                    [og.m_des_inv, og.k_d, og.k_p, eg.m_des_inv, eg.k_d, eg.k_p],
+                )
+            except (TypeError, ValueError):  # gains of other shapes: the reference names them
+                self._constants_typed = False
+            else:
+                constants = (object_model, packed, squeeze_body, impedances)
+                dims = (object_model.ndim, packed.ndim, squeeze_body.ndim, impedances.ndim)
+                self._constants_typed = dims == (2, 2, 1, 3) and all(
+                    type(c) is np.ndarray and c.dtype is _FLOAT64 for c in constants
+                )
+                self._constants = constants
             self._constants_key = (obj, body, og, eg, squeeze_body)
-        return self._constants
+        return self._constants if self._constants_typed else None
 
     def _compiled_step(self, inp: ControllerInput) -> ControlOutput | None:  # noqa: PLR0911
         """step() through core.tick_kernel, or None where the kernel does not apply or cannot
@@ -486,11 +498,19 @@ class CooperativeController:
         estimator, obj = self.estimator, self.obj
         exact = inp.contact_wrench_exact
         o, des, t = inp.object, inp.desired, inp.t
+        # Each read once: what is checked is what the estimator and the kernel get.
+        position, rotation, twist = o.position, o.rotation, o.twist
+        des_position, des_rotation = des.position, des.rotation
+        des_twist, des_accel = des.twist, des.accel
         mode = estimator.mode
         if mode is _EXACT:
             if exact is None:
                 return None  # the reference names the missing exact contact wrench
-        elif estimator.filtered or estimator.object is not obj or not _sample_arrays(mode, o, des):
+        elif (
+            estimator.filtered
+            or estimator.object is not obj
+            or not _sample_arrays(mode, position, rotation, twist, des_accel)
+        ):
             return None
         if not ((type(t) is float or type(t) is np.float64) and math.isfinite(t)):
             return None
@@ -499,20 +519,20 @@ class CooperativeController:
         F = _FLOAT64
         try:
             if not (
-                o.position.dtype is F
-                and o.position.ndim == 1
-                and o.rotation.dtype is F
-                and o.rotation.ndim == 2
-                and o.twist.dtype is F
-                and o.twist.ndim == 1
-                and des.position.dtype is F
-                and des.position.ndim == 1
-                and des.rotation.dtype is F
-                and des.rotation.ndim == 2
-                and des.twist.dtype is F
-                and des.twist.ndim == 1
-                and des.accel.dtype is F
-                and des.accel.ndim == 1
+                position.dtype is F
+                and position.ndim == 1
+                and rotation.dtype is F
+                and rotation.ndim == 2
+                and twist.dtype is F
+                and twist.ndim == 1
+                and des_position.dtype is F
+                and des_position.ndim == 1
+                and des_rotation.dtype is F
+                and des_rotation.ndim == 2
+                and des_twist.dtype is F
+                and des_twist.ndim == 1
+                and des_accel.dtype is F
+                and des_accel.ndim == 1
                 and (exact is None or (exact.dtype is F and exact.ndim == 1))
             ):
                 return None
@@ -548,6 +568,7 @@ class CooperativeController:
                     and qdot.dtype is F
                     and wrench.dtype is F
                     and wrench.ndim == 1
+                    and type(r) is np.ndarray  # as _body_frame takes it
                     and r.dtype is F
                     and r.ndim == 1
                     and R_grasp.dtype is F
@@ -572,11 +593,14 @@ class CooperativeController:
                     arm._constants,  # rest_q, effort_limits, posture gains: see kernel_constants
                 )
             )
+        constants = self._kernel_constants(body)
+        if constants is None:
+            return None
         out = np.empty(layout.size)
         clipped = np.empty(layout.nv_total, dtype=bool)
 
         snapshot = estimator.state()
-        sample = ObjectSample(t, o.position, o.rotation, o.twist)
+        sample = ObjectSample(t, position, rotation, twist)
         dt = 1.0
         if mode is _FD1:  # Eq. 20's difference in the kernel (no previous sample: zero)
             previous = estimator.begin_difference(sample)
@@ -585,7 +609,7 @@ class CooperativeController:
             else:
                 contact, accel, dt = tick_kernel.CONTACT_EQ21_FD1, previous.twist, t - previous.t
         else:
-            estimate = estimator.begin(sample, des.accel, self._accel_commanded_last)
+            estimate = estimator.begin(sample, des_accel, self._accel_commanded_last)
             contact = tick_kernel.CONTACT_GIVEN if estimate is None else tick_kernel.CONTACT_EQ21
             accel = _ZEROS6 if estimate is None else estimate
         distribution = body.body
@@ -597,26 +621,28 @@ class CooperativeController:
                 clipped,
                 _LAW_CODES[self.law],
                 contact,
-                o.position,
-                o.rotation,
-                o.twist,
-                des.position,
-                des.rotation,
-                des.twist,
-                des.accel,
+                position,
+                rotation,
+                twist,
+                des_position,
+                des_rotation,
+                des_twist,
+                des_accel,
                 _ZEROS6 if exact is None else exact,
                 accel,
                 dt,
                 float(obj.mass),
-                *self._kernel_constants(body),
+                *constants,
                 *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
             )
         except (AttributeError, TypeError):  # an argument of a type the kernel does not take
             status = tick_kernel.NOT_TYPED
         if status != tick_kernel.OK:
             estimator.restore(snapshot)
-            if status == tick_kernel.GRASP_CHANGED and self._body_frame() is not body:
-                return self._compiled_step(inp)  # with the distribution solved again
+            if status == tick_kernel.GRASP_CHANGED:
+                solved = self._body_frame()
+                if solved is not None and solved is not body:
+                    return self._compiled_step(inp)  # with the distribution solved again
             return None
         # Views of the buffer, laid out as tick_kernel.Layout says (slices: iterating a
         # reshaped array costs twice as much).
@@ -668,17 +694,23 @@ _LAW_CODES = (
 )
 
 
-def _sample_arrays(mode: EstimatorMode, o: ObjectState, des: RigidMotion) -> bool:
+def _sample_arrays(
+    mode: EstimatorMode,
+    position: object,
+    rotation: object,
+    twist: object,
+    des_accel: object,
+) -> bool:
     """The arrays the contact estimator in ``mode`` reads before the compiled tick are
     float64 numpy arrays of the right shapes (their values the kernel checks). In mode fd1 it
     reads none: the kernel takes the difference (a twist of another type: TypeError, the
     estimator restored, the reference decides)."""
     if mode is _FD3:
-        return _is_float64(o.twist, (6,))
+        return _is_float64(twist, (6,))
     if mode is _DESIRED:
-        return _is_float64(des.accel, (6,))
+        return _is_float64(des_accel, (6,))
     if mode is _FD2:
-        return _is_float64(o.position, (3,)) and _is_float64(o.rotation, (3, 3))
+        return _is_float64(position, (3,)) and _is_float64(rotation, (3, 3))
     return True
 
 

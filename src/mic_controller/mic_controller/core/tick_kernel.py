@@ -806,9 +806,11 @@ _B1 = types.Array(types.boolean, 1, "A")
 
 def signature(n_arms: int) -> Signature:
     """The kernel's one signature for ``n_arms`` arms: every array float64 (bool for the
-    mask) of any layout, writable and aligned -- what the controller
-    passes, whatever the caller built its arrays from. Numba converts C- and F-ordered arrays
-    to it, so one compilation serves every caller."""
+    mask) of any layout, writable and aligned. Numba's dispatcher converts C- and F-ordered
+    arrays to it, so one compilation serves every caller. The entry point the controller
+    calls (:func:`compile_for`) also takes read-only and unaligned arrays as they are: the
+    kernel writes only ``out`` and ``mask_out``, and x86-64 and AArch64 load an unaligned
+    float64 correctly."""
     arms_f1, arms_f2 = types.UniTuple(_F1, n_arms), types.UniTuple(_F2, n_arms)
     i64, f64 = types.int64, types.float64
     return i64(

@@ -238,10 +238,10 @@ class CooperativeController:
     _layout: tick_kernel.Layout | None = field(default=None, init=False, repr=False, compare=False)
     # The kernel's packed constants (_kernel_constants) and the objects they were packed from.
     _constants_key: tuple[object, ...] = field(default=(), init=False, repr=False, compare=False)
-    _constants: tuple[FloatArray, FloatArray, FloatArray, FloatArray] = field(
-        default=(_EMPTY, _EMPTY, _EMPTY, _EMPTY), init=False, repr=False, compare=False
+    # None when they are not what the kernel's entry point reads (see _kernel_constants).
+    _constants: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = field(
+        default=None, init=False, repr=False, compare=False
     )
-    _constants_typed: bool = field(default=False, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if len(self.arms) != len(self.grasps) or not self.arms:
@@ -475,16 +475,16 @@ class CooperativeController:
                     [og.m_des_inv, og.k_d, og.k_p, eg.m_des_inv, eg.k_d, eg.k_p],
                 )
             except (TypeError, ValueError):  # gains of other shapes: the reference names them
-                self._constants_typed = False
+                self._constants = None
             else:
                 constants = (object_model, packed, squeeze_body, impedances)
                 dims = (object_model.ndim, packed.ndim, squeeze_body.ndim, impedances.ndim)
-                self._constants_typed = dims == (2, 2, 1, 3) and all(
+                typed = dims == (2, 2, 1, 3) and all(
                     type(c) is np.ndarray and c.dtype is _FLOAT64 for c in constants
                 )
-                self._constants = constants
+                self._constants = constants if typed else None
             self._constants_key = (obj, body, og, eg, squeeze_body)
-        return self._constants if self._constants_typed else None
+        return self._constants
 
     def _compiled_step(self, inp: ControllerInput) -> ControlOutput | None:  # noqa: PLR0911
         """step() through core.tick_kernel, or None where the kernel does not apply or cannot
@@ -703,8 +703,8 @@ def _sample_arrays(
 ) -> bool:
     """The arrays the contact estimator in ``mode`` reads before the compiled tick are
     float64 numpy arrays of the right shapes (their values the kernel checks). In mode fd1 it
-    reads none: the kernel takes the difference (a twist of another type: TypeError, the
-    estimator restored, the reference decides)."""
+    reads none: the kernel takes the difference (the twist's dtype and dimensions are checked
+    with the kernel's other arguments)."""
     if mode is _FD3:
         return _is_float64(twist, (6,))
     if mode is _DESIRED:

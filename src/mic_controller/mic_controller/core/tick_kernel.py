@@ -99,27 +99,15 @@ class Layout:
 
     Object level, 6 entries each: e, e', a_obj, F_c_hat, w_req, the acceleration estimate
     x_hat'' the contact wrench was computed from (Eq. 21; zeros when it is given); then 6n
-    each: F_e_req,
-    F_e_int, the end-effector errors and their rates; then the efforts (sum of nv) saturated,
-    then unsaturated. ``efforts``, ``raw`` and ``joints`` are each arm's slices of the
-    saturated and unsaturated efforts in the float buffer and of the clipped-joint mask;
-    ``arms`` holds the three for each arm.
+    each: F_e_req, F_e_int, the end-effector errors and their rates; then the efforts (sum of
+    nv) saturated, then unsaturated, from ``efforts_at``. ``arms`` holds, for each arm, its
+    slices of the saturated and of the unsaturated efforts in the float buffer and of the
+    clipped-joint mask.
     ``kernel`` is :func:`tick` for this many arms, without numba's dispatcher (see
     :func:`compile_for`: the caller checks its arrays' dtypes and dimensions).
     """
 
-    __slots__ = (
-        "arms",
-        "efforts",
-        "efforts_at",
-        "joints",
-        "kernel",
-        "n",
-        "nv_total",
-        "nvs",
-        "raw",
-        "size",
-    )
+    __slots__ = ("arms", "efforts_at", "kernel", "n", "nv_total", "nvs", "size")
 
     def __init__(self, nvs: list[int]) -> None:
         self.n = len(nvs)
@@ -127,13 +115,17 @@ class Layout:
         self.nvs = list(nvs)
         self.nv_total = sum(nvs)
         ends = np.cumsum([0, *nvs]).tolist()
-        self.joints = [slice(a, b) for a, b in itertools.pairwise(ends)]
-        at = self.efforts_at = OBJECT + 24 * self.n
-        self.efforts = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
-        at += self.nv_total
-        self.raw = [slice(at + a, at + b) for a, b in itertools.pairwise(ends)]
-        self.size = at + self.nv_total
-        self.arms = list(zip(self.efforts, self.raw, self.joints, strict=True))
+        saturated = self.efforts_at = OBJECT + 24 * self.n
+        unsaturated = saturated + self.nv_total
+        self.size = unsaturated + self.nv_total
+        self.arms = [
+            (
+                slice(saturated + a, saturated + b),
+                slice(unsaturated + a, unsaturated + b),
+                slice(a, b),
+            )
+            for a, b in itertools.pairwise(ends)
+        ]
 
 
 @njit(cache=True)

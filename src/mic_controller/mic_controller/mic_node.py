@@ -126,8 +126,10 @@ class ReferenceHold:
 class MicNode(Node):
     """The controller node. Thin: parameters, conversions, timing; the law is the core's."""
 
-    def __init__(self) -> None:
-        super().__init__("mic_node")
+    def __init__(self, **node_options: Any) -> None:
+        """``node_options``: rclpy Node's keyword arguments (a context, parameter overrides)
+        for a MicNode made in a process of one's own; ``mic_node`` itself passes none."""
+        super().__init__("mic_node", **node_options)
         scenario_name = self._declare(
             "scenario",
             "",
@@ -279,7 +281,7 @@ class MicNode(Node):
             wrench_topics.append(topics.CONTACT_WRENCH)
         self._wrench_takers = {topic: self._wrench_handlers(topic) for topic in wrench_topics}
         if self.sensor_input == "sim_sensors":
-            self._sensors_views: tuple[WireImage, list[Any]] | None = None
+            self._sensors_views: tuple[WireImage, list[Any], _BundleReader] | None = None
             self._subscribe_raw(
                 topics.SIM_SENSORS,
                 SimSensors,
@@ -523,9 +525,7 @@ class MicNode(Node):
         if not (all_finite(pose) and all_finite(body_twist)):
             self._refuse(topics.OBJECT_ODOM, "non-finite pose or twist", stamp)
             return False
-        # nav_msgs/Odometry: twist in child_frame_id (the object's body frame) -> world.
-        twist = np.concatenate([rotation @ body_twist[:3], rotation @ body_twist[3:]])
-        self._store(topics.OBJECT_ODOM, stamp, ObjectState(pose[:3].copy(), rotation, twist))
+        self._store(topics.OBJECT_ODOM, stamp, _object_state(pose, body_twist, rotation))
         return True
 
     def _wrench_handlers(
@@ -589,37 +589,99 @@ class MicNode(Node):
 
     def _on_sensors_image(self, image: WireImage) -> None:
         if self._sensors_views is None or self._sensors_views[0] is not image:
-            self._sensors_views = (image, self._sensor_readers(image))
-        for read in self._sensors_views[1]:
+            self._sensors_views = (image, *self._sensor_readers(image))
+        _, readers, bundle = self._sensors_views
+        if self._take_bundle(bundle):
+            return
+        for read in readers:
             read()
 
-    def _sensor_readers(self, image: WireImage) -> list[Callable[[], object]]:
+    def _take_bundle(self, bundle: _BundleReader) -> bool:
+        """Take a /sim/sensors image whole, when its parts share one stamp, newer than every
+        sample held, and all its values are finite and its quaternion non-zero: the bridge's
+        every tick. Then each part is stored as its own reader would store it, and the tick
+        runs once. False (nothing taken): the caller takes the parts one by one, with their
+        checks, refusals and messages."""
+        stamp = bundle.stamp()
+        if stamp is None:
+            return False
+        for held in bundle.held:
+            if held.stamp_ns >= stamp:  # a re-sent, late or restarted sample
+                return False
+        values = bundle.words[bundle.index]  # one copy: every value the tick reads
+        if not all_finite(values):
+            return False
+        n, odom = bundle.joints, bundle.odom
+        pose = values[odom : odom + 7]
+        try:
+            rotation = rotation_from_quaternion(pose[3:])
+        except ValueError:
+            return False
+        parts: list[Any] = [values[at : at + 6] for at in bundle.wrenches]
+        parts.append(_object_state(pose, values[odom + 7 : odom + 13], rotation))
+        parts.append((values[:n], values[n : 2 * n]))
+        now = time.monotonic()
+        for held, value in zip(bundle.held, parts, strict=True):
+            held.stamp_ns, held.received_wall, held.value = stamp, now, value
+        if self.tick_source == "sensors":
+            self._maybe_tick()
+        return True
+
+    def _sensor_readers(self, image: WireImage) -> tuple[list[Callable[[], object]], _BundleReader]:
         """For a /sim/sensors image of an accepted layout: a reader per part that takes it
-        from the views (and checks its values), in take order."""
+        from the views (and checks its values), in take order; and the whole-image reader
+        of :meth:`_take_bundle`."""
         accepted = deserialize_message(image.tobytes(), SimSensors)  # its names, its order
         arms = list(accepted.arm_names)
         index = self._joint_index(accepted.joint_states.name)
+        wrench_topics = [topics.ft_wrench(arm) for arm in self.arm_names]
+        wrench_at = [f"wrist_wrenches[{arms.index(arm)}]." for arm in self.arm_names]
+        if self.needs_contact:
+            wrench_topics.append(topics.CONTACT_WRENCH)
+            wrench_at.append("contact_wrench.")
 
         def wrench_reader(topic: str, at: str) -> Callable[[], object]:
             _, _, take = self._wrench_takers[topic]
             stamp, view = image.stamp(f"{at}header.stamp"), image.wrench(f"{at}wrench")
             return lambda: take(stamp.get_ns(), view.copy())
 
-        readers = [
-            wrench_reader(topics.ft_wrench(arm), f"wrist_wrenches[{arms.index(arm)}].")
-            for arm in self.arm_names
-        ]
+        readers = [wrench_reader(t, at) for t, at in zip(wrench_topics, wrench_at, strict=True)]
         odom_stamp = image.stamp("object_odom.header.stamp")
         pose = image.pose("object_odom.pose.pose")
         twist = image.twist("object_odom.twist.twist")
-        readers.append(lambda: self._take_odom(odom_stamp.get_ns(), pose, twist))
-        if self.needs_contact:
-            readers.append(wrench_reader(topics.CONTACT_WRENCH, "contact_wrench."))
+        # In the order of the separate topics' callbacks: the arms' wrenches, the odometry,
+        # the contact wrench, /joint_states (which completes the tick) last.
+        at_odom = len(self.arm_names)
+        readers.insert(at_odom, lambda: self._take_odom(odom_stamp.get_ns(), pose, twist))
         js_stamp = image.stamp("joint_states.header.stamp")
         position = image.field("joint_states.position")
         velocity = image.field("joint_states.velocity")
         readers.append(lambda: self._take_joints(js_stamp.get_ns(), position, velocity, index))
-        return readers
+
+        # The whole-image reader: every value in one gather, in the order
+        # q, q' (controller order), each wrench (the order above), pose (7), body twist (6).
+        words = image.float64_words()
+        gather = [image.float64_at("joint_states.position") + index]
+        gather.append(image.float64_at("joint_states.velocity") + index)
+        gather += [image.float64_at(f"{at}wrench.force.x") + np.arange(6) for at in wrench_at]
+        gather.append(image.float64_at("object_odom.pose.pose.position.x") + np.arange(7))
+        gather.append(image.float64_at("object_odom.twist.twist.linear.x") + np.arange(6))
+        n = len(index)
+        bundle = _BundleReader(
+            words=words,
+            index=np.concatenate(gather),
+            stamp=image.common_stamp(
+                [f"{at}header.stamp" for at in wrench_at]
+                + ["object_odom.header.stamp", "joint_states.header.stamp"]
+            ),
+            held=[
+                self.latest[t] for t in (*wrench_topics, topics.OBJECT_ODOM, topics.JOINT_STATES)
+            ],
+            joints=n,
+            wrenches=[2 * n + 6 * k for k in range(len(wrench_at))],
+            odom=2 * n + 6 * len(wrench_at),
+        )
+        return readers, bundle
 
     def _on_reference(self, msg: ObjectReference) -> None:
         p = msg.pose
@@ -959,6 +1021,32 @@ class _CommandImage:
         )
         self.stamp = self.image.stamp()
         self.effort = self.image.field("effort")
+
+
+def _object_state(pose: np.ndarray, body_twist: np.ndarray, rotation: np.ndarray) -> ObjectState:
+    """The measured object of an odometry sample: pose = position (3) and quaternion (4),
+    ``body_twist`` in nav_msgs/Odometry's child_frame_id (the object's body frame),
+    ``rotation`` the quaternion's; the twist goes to the world frame."""
+    twist = (body_twist.reshape(2, 3) @ rotation.T).reshape(6)  # R v, R w
+    return ObjectState(pose[:3].copy(), rotation, twist)
+
+
+@dataclass(frozen=True)
+class _BundleReader:
+    """Where a /sim/sensors image of one accepted layout keeps what a tick reads.
+
+    ``words[index]`` gathers every value: q and q' (``joints`` each, controller order), the
+    wrenches (6 each, at ``wrenches``), the object's pose (7, at ``odom``) and body twist (6).
+    ``stamp()``: the parts' common stamp [ns], None if they differ. ``held``: where each part
+    is stored, in take order: the wrenches, the odometry, /joint_states."""
+
+    words: np.ndarray
+    index: np.ndarray
+    stamp: Callable[[], int | None]
+    held: list[Latest]
+    joints: int
+    wrenches: list[int]
+    odom: int
 
 
 class _StateImage:

@@ -21,6 +21,7 @@ nothing about what a node accepts or refuses, only how fast.
 from __future__ import annotations
 
 import itertools
+import struct
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -35,6 +36,9 @@ from mic_controller.recording.rosbag2_layout import message_definition
 # 0-7 bytes, up to a multiple of 8) and any alignment padding a writer may add (XCDR allows
 # up to 3, flagged in the options bytes; Fast DDS sent none here).
 TRAILING_SLACK = 8
+# The encapsulation header (representation id and options) before a CDR payload, from which
+# the payload's alignment counts.
+CDR_HEADER = 4
 
 
 def _size_code(type_name: str) -> tuple[int, str]:
@@ -134,9 +138,46 @@ class WireImage:
         """The view of a geometry_msgs Twist at ``prefix``: linear x, y, z, angular x, y, z."""
         return self.block([f"{prefix}.{p}.{a}" for p in ("linear", "angular") for a in "xyz"])
 
+    def float64_words(self) -> NDArray[np.float64]:
+        """The message's bytes after the 4-byte encapsulation header, as float64 words: CDR
+        aligns every float64 to 8 bytes from there, so each float64 field is a run of these
+        words (:meth:`float64_at` says where). One gather over this view reads fields that lie
+        apart in one numpy call."""
+        count = (self.size - CDR_HEADER) // 8
+        return self._bytes[CDR_HEADER : CDR_HEADER + 8 * count].view("<f8")
+
+    def float64_at(self, path: str) -> int:
+        """Where the float64 field (or sequence) ``path`` starts in :meth:`float64_words`."""
+        leaf = self._leaves[path]
+        word, rest = divmod(leaf.offset - CDR_HEADER, 8)
+        if leaf.type != "float64" or rest:  # pragma: no cover - CDR aligns every float64
+            raise ValueError(f"{path}: not a float64 field on an 8-byte word")
+        return word
+
     def stamp(self, prefix: str = "header.stamp") -> StampView:
         """The (sec, nanosec) pair of a builtin_interfaces/Time at ``prefix``."""
         return StampView(self.field(f"{prefix}.sec"), self.field(f"{prefix}.nanosec"))
+
+    def common_stamp(self, prefixes: Sequence[str]) -> Callable[[], int | None]:
+        """A reader of the builtin_interfaces/Time fields at ``prefixes``: their time [ns] when
+        they all hold the same one, else None. One ``struct`` unpack reads them all."""
+        offsets = sorted(self._leaves[f"{p}.sec"].offset for p in prefixes)
+        for p in prefixes:  # pragma: no cover - builtin_interfaces/Time is (int32, uint32)
+            if self._leaves[f"{p}.nanosec"].offset != self._leaves[f"{p}.sec"].offset + 4:
+                raise ValueError(f"{p}: not a builtin_interfaces/Time")
+        fmt, at = "<", offsets[0]
+        for offset in offsets:
+            fmt += f"{offset - at}xiI" if offset > at else "iI"
+            at = offset + 8
+        unpack, buffer, pairs = struct.Struct(fmt).unpack_from, self._buffer, len(offsets)
+
+        def read() -> int | None:
+            values = unpack(buffer, offsets[0])
+            if values != values[:2] * pairs:
+                return None
+            return values[0] * 1_000_000_000 + values[1]
+
+        return read
 
     # ----------------------------------------------------------------- bytes
     def tobytes(self) -> bytes:

@@ -31,13 +31,14 @@ def cross(a: FloatArray, b: FloatArray) -> FloatArray:
 def rotation_from_quaternion(quat_xyzw: FloatArray) -> FloatArray:
     """Rotation matrix of a quaternion (x, y, z, w); it is normalised first.
 
-    Raises ValueError for a zero or non-finite quaternion.
+    Raises ValueError for a zero or non-finite quaternion. (Written out in Python floats: the
+    numpy version cost ~8 us a call, most of it building the matrix from numpy scalars.)
     """
-    q = as_finite_array("quaternion", quat_xyzw, (4,))
-    norm = float(np.linalg.norm(q))
+    x, y, z, w = as_finite_array("quaternion", quat_xyzw, (4,)).tolist()
+    norm = math.sqrt(x * x + y * y + z * z + w * w)
     if norm < 1e-9:
-        raise ValueError(f"quaternion must be non-zero, got {q.tolist()}")
-    x, y, z, w = q / norm
+        raise ValueError(f"quaternion must be non-zero, got {[x, y, z, w]}")
+    x, y, z, w = x / norm, y / norm, z / norm, w / norm
     return np.array(
         [
             [1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],

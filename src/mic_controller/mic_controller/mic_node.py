@@ -217,7 +217,9 @@ class MicNode(Node):
             raise StartupError(
                 f"mic_node: parameter 'estimator' must be one of {', '.join(ESTIMATORS)}, got {estimator!r}"
             )
-        sensor_period_ns = round(1e9 / self.scenario.physics.control_rate_hz)
+        sensor_period_ns = self._sensor_period_ns = round(
+            1e9 / self.scenario.physics.control_rate_hz
+        )
         if self.sensor_timeout_ns < sensor_period_ns:
             raise StartupError(
                 f"mic_node: parameter 'sensor_timeout_s' must be at least one sensor period "
@@ -305,6 +307,9 @@ class MicNode(Node):
         self.pub_cmd = self.create_publisher(EffortCommand, topics.EFFORT_COMMAND, QOS)
         self.pub_state = self.create_publisher(MicState, topics.MIC_STATE, QOS)
         self._desired: RigidMotion | None = None
+        # The desired motion at the next sensor stamp, sampled once a tick's command is out:
+        # (stamp [ns], the trajectory sampled, its motion).
+        self._next_desired: tuple[int, Trajectory, RigidMotion] | None = None
         self._arm_images = [
             WireImage(Float64MultiArray(data=[0.0] * len(j))) for j in self.arm_joints
         ]
@@ -817,7 +822,7 @@ class MicNode(Node):
         if not self._commanding:
             self._commanding = True
             self.get_logger().info(f"{topics.JOINT_STATES}: samples are back: commanding again")
-        self._desired = self.trajectory.sample(stamp * 1e-9)
+        self._desired = self._desired_at(stamp)
         stale = [
             t
             for t, s in self.latest.items()
@@ -883,6 +888,22 @@ class MicNode(Node):
             efforts = [np.zeros_like(e) for e in efforts]
         self._publish(stamp, efforts, output, status, time.perf_counter() - started)
         self.counters.ticks += 1
+        # The next tick's desired motion, now that this one's command is out: in lockstep the
+        # next sample comes a sensor period on, and the tick waiting for it need not sample.
+        following = stamp + self._sensor_period_ns
+        self._next_desired = (
+            following,
+            self.trajectory,
+            self.trajectory.sample(following * 1e-9),
+        )
+
+    def _desired_at(self, stamp: int) -> RigidMotion:
+        """The desired object motion at sensor time ``stamp`` [ns]: the one sampled after the
+        last tick when it was for this stamp and the trajectory is still the one sampled."""
+        ahead = self._next_desired
+        if ahead is not None and ahead[0] == stamp and ahead[1] is self.trajectory:
+            return ahead[2]
+        return self.trajectory.sample(stamp * 1e-9)
 
     def _split(self, values: np.ndarray) -> list[np.ndarray]:
         out, offset = [], 0
@@ -965,51 +986,56 @@ class MicNode(Node):
         status: int,
         compute_s: float,
     ) -> None:
+        """Write the tick into /mic/state: its float64 fields in one scatter (``values``, the
+        order of :attr:`_StateImage.index`), the stamp, counters, status and flags apart."""
         v = self._state
         v.stamp.set_ns(stamp)
         v.tick[0] = self.counters.ticks
-        v.effort_commanded[:] = effort
-        v.compute_time_s[0] = compute_s
+        values = [effort]
         obj = self.latest[topics.OBJECT_ODOM].value
-        if obj is not None:
-            v.object_pose[:3] = obj.position
-            v.object_pose[3:] = quaternion_from_rotation(obj.rotation)
+        if obj is None:  # no odometry yet: the pose stays as it was
+            values.append(v.object_pose.copy())
+        else:
+            values += [obj.position, quaternion_from_rotation(obj.rotation)]
         desired = self._desired
-        if desired is not None:
-            v.object_pose_desired[:3] = desired.position
-            v.object_pose_desired[3:] = quaternion_from_rotation(desired.rotation)
-        for i, name in enumerate(self.arm_names):
+        if desired is None:
+            values.append(v.object_pose_desired.copy())
+        else:
+            values += [desired.position, quaternion_from_rotation(desired.rotation)]
+        for name in self.arm_names:
             measured = self.latest[topics.ft_wrench(name)].value
-            v.ee_wrench_measured[i][:] = measured if measured is not None else _ZERO6
+            values.append(measured if measured is not None else _ZERO6)
         if output is None:  # safe output: no law ran, its diagnostics are zero
             v.status[0] = status
-            v.effort_unsaturated[:] = effort
             v.effort_saturated[:] = False
-            for view in v.law_diagnostics:
-                view[:] = 0.0
-            return
-        d = output.diagnostics
-        if output.any_saturated:
-            status |= MicState.STATUS_EFFORT_SATURATED
-        if d.grasp_regularized:
-            status |= MicState.STATUS_GRASP_REGULARIZED
-        if d.jacobian_damped:
-            status |= MicState.STATUS_JACOBIAN_DAMPED
-        v.status[0] = status
-        v.effort_unsaturated[:] = np.concatenate(output.efforts_unsaturated)
-        v.effort_saturated[:] = np.concatenate(output.saturated)
-        v.object_error[:] = d.object_error
-        v.object_error_rate[:] = d.object_error_rate
-        v.contact_wrench_estimated[:] = d.contact_wrench_estimated
-        v.object_wrench_required[:] = d.object_wrench_required
-        v.grasp_condition_number[0] = d.grasp_condition_number
-        v.grasp_regularization[0] = d.grasp_regularization
-        v.jacobian_damping[:] = d.jacobian_damping
-        for i in range(len(self.arm_names)):
-            v.ee_wrench_required[i][:] = d.ee_wrench_required[i]
-            v.ee_wrench_internal[i][:] = d.ee_wrench_internal[i]
-            v.ee_position_error[i][:] = d.ee_error[i, :3]
-            v.ee_orientation_error[i][:] = d.ee_error[i, 3:]
+            values += [effort, v.zero_diagnostics]
+            values.append(
+                np.array([compute_s, v.grasp_condition_number[0], v.grasp_regularization[0]])
+            )
+        else:
+            d = output.diagnostics
+            saturated = np.concatenate(output.saturated)
+            if saturated.any():
+                status |= MicState.STATUS_EFFORT_SATURATED
+            if d.grasp_regularized:
+                status |= MicState.STATUS_GRASP_REGULARIZED
+            if d.jacobian_damped:
+                status |= MicState.STATUS_JACOBIAN_DAMPED
+            v.status[0] = status
+            v.effort_saturated[:] = saturated
+            values += output.efforts_unsaturated
+            values += [
+                d.object_error,
+                d.object_error_rate,
+                d.contact_wrench_estimated,
+                d.object_wrench_required,
+                d.jacobian_damping,
+                d.ee_wrench_required.reshape(-1),
+                d.ee_wrench_internal.reshape(-1),
+                d.ee_error.reshape(-1),
+                np.array([compute_s, d.grasp_condition_number, d.grasp_regularization]),
+            ]
+        v.words[v.index] = np.concatenate(values)
 
 
 class _CommandImage:
@@ -1050,7 +1076,8 @@ class _BundleReader:
 
 
 class _StateImage:
-    """/mic/state, serialized, with a view for every field a tick writes."""
+    """/mic/state, serialized: its float64 fields as one scatter index, and views of the rest
+    (and of the fields a safe-output tick keeps)."""
 
     def __init__(self, prototype: MicState) -> None:
         im = self.image = WireImage(prototype)
@@ -1058,40 +1085,51 @@ class _StateImage:
         self.stamp = im.stamp()
         self.tick = im.field("tick")
         self.status = im.field("status")
-        self.compute_time_s = im.field("compute_time_s")
+        self.effort_saturated = im.field("effort_saturated")
         self.grasp_condition_number = im.field("grasp_condition_number")
         self.grasp_regularization = im.field("grasp_regularization")
-        self.jacobian_damping = im.field("jacobian_damping")
-        self.effort_commanded = im.field("effort_commanded")
-        self.effort_unsaturated = im.field("effort_unsaturated")
-        self.effort_saturated = im.field("effort_saturated")
         self.object_pose = im.pose("object_pose")
         self.object_pose_desired = im.pose("object_pose_desired")
-        # e (position, rotation vector) and e' (linear, angular): 6 back-to-back doubles each.
-        self.object_error = im.block(
+
+        def pose(p: str) -> list[str]:
+            return [f"{p}.position.{a}" for a in "xyz"] + [f"{p}.orientation.{a}" for a in "xyzw"]
+
+        def wrench(p: str) -> list[str]:
+            return [f"{p}.{part}.{a}" for part in ("force", "torque") for a in "xyz"]
+
+        # The law's diagnostics, in the order of ControlOutput's: e (position, rotation vector),
+        # e' (linear, angular), F_c_hat, the object's required wrench, the damping per arm,
+        # each arm's required and internal wrench, each arm's e~ (position, rotation vector).
+        diagnostics = (
             [f"object_position_error.{a}" for a in "xyz"]
             + [f"object_orientation_error.{a}" for a in "xyz"]
+            + [f"object_twist_error.{part}.{a}" for part in ("linear", "angular") for a in "xyz"]
+            + wrench("contact_wrench_estimated")
+            + wrench("object_wrench_required")
+            + ["jacobian_damping"]
+            + [f for i in range(n) for f in wrench(f"ee_wrench_required[{i}]")]
+            + [f for i in range(n) for f in wrench(f"ee_wrench_internal[{i}]")]
+            + [
+                f"{field}[{i}].{a}"
+                for i in range(n)
+                for field in ("ee_position_error", "ee_orientation_error")
+                for a in "xyz"
+            ]
         )
-        self.object_error_rate = im.twist("object_twist_error")
-        self.contact_wrench_estimated = im.wrench("contact_wrench_estimated")
-        self.object_wrench_required = im.wrench("object_wrench_required")
-        self.ee_wrench_required = [im.wrench(f"ee_wrench_required[{i}]") for i in range(n)]
-        self.ee_wrench_internal = [im.wrench(f"ee_wrench_internal[{i}]") for i in range(n)]
-        self.ee_wrench_measured = [im.wrench(f"ee_wrench_measured[{i}]") for i in range(n)]
-        self.ee_position_error = [im.vector3(f"ee_position_error[{i}]") for i in range(n)]
-        self.ee_orientation_error = [im.vector3(f"ee_orientation_error[{i}]") for i in range(n)]
-        # What a tick without the law (safe output) zeroes.
-        self.law_diagnostics = [
-            self.object_error,
-            self.object_error_rate,
-            self.contact_wrench_estimated,
-            self.object_wrench_required,
-            self.jacobian_damping,
-            *self.ee_wrench_required,
-            *self.ee_wrench_internal,
-            *self.ee_position_error,
-            *self.ee_orientation_error,
-        ]
+        # What _fill_state writes each tick, in its order: the efforts commanded, the measured
+        # and desired poses, each arm's measured wrench, the efforts the law computed, its
+        # diagnostics, then compute_time_s and the grasp's two numbers.
+        self.index = im.float64_index(
+            ["effort_commanded"]
+            + pose("object_pose")
+            + pose("object_pose_desired")
+            + [f for i in range(n) for f in wrench(f"ee_wrench_measured[{i}]")]
+            + ["effort_unsaturated"]
+            + diagnostics
+            + ["compute_time_s", "grasp_condition_number", "grasp_regularization"]
+        )
+        self.words = im.float64_words()
+        self.zero_diagnostics = np.zeros(im.float64_index(diagnostics).size)
 
 
 def main(args: list[str] | None = None) -> int:

@@ -154,6 +154,13 @@ class WireImage:
             raise ValueError(f"{path}: not a float64 field on an 8-byte word")
         return word
 
+    def float64_index(self, paths: Sequence[str]) -> NDArray[np.intp]:
+        """The words of :meth:`float64_words` that hold the float64 fields ``paths`` (each all
+        its elements), in that order: ``words[index]`` reads them all, ``words[index] = v``
+        writes them all."""
+        runs = [self.float64_at(p) + np.arange(self._leaves[p].count) for p in paths]
+        return np.concatenate(runs).astype(np.intp)
+
     def stamp(self, prefix: str = "header.stamp") -> StampView:
         """The (sec, nanosec) pair of a builtin_interfaces/Time at ``prefix``."""
         return StampView(self.field(f"{prefix}.sec"), self.field(f"{prefix}.nanosec"))

@@ -180,7 +180,7 @@ class Diagnostics:
 
     @property
     def jacobian_damped(self) -> bool:
-        return bool(np.any(self.jacobian_damping > 0.0))
+        return any(damping > 0.0 for damping in self.jacobian_damping.tolist())
 
 
 @dataclass

@@ -70,9 +70,8 @@ def quaternion_from_rotation(rotation: FloatArray) -> FloatArray:
     else:
         s = 2.0 * math.sqrt(1.0 + m22 - m00 - m11)
         x, y, z, w = (m02 + m20) / s, (m12 + m21) / s, 0.25 * s, (m10 - m01) / s
-    norm = math.sqrt(x * x + y * y + z * z + w * w)
-    sign = 1.0 if w >= 0.0 else -1.0
-    return np.array([x, y, z, w]) * (sign / norm)
+    scale = (1.0 if w >= 0.0 else -1.0) / math.sqrt(x * x + y * y + z * z + w * w)
+    return np.array([x * scale, y * scale, z * scale, w * scale])
 
 
 def rotation_vector(rotation: FloatArray) -> FloatArray:

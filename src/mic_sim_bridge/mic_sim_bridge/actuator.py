@@ -27,24 +27,38 @@ class ButterworthActuator:
         B = np.array([[0.0], [w0 * w0]])
         C = np.array([[1.0, 0.0]])
         Ad, Bd, _, _, _ = signal.cont2discrete((A, B, C, np.zeros((1, 1))), step_s, method="zoh")
-        self._Ad = np.asarray(Ad)
-        self._Bd = np.asarray(Bd)[:, 0]
-        self._state = np.zeros((size, 2))  # per joint: (output, output rate)
+        # The step's coefficients and the state as Python floats: the 2 x 2 update of a joint
+        # or two is ~4x cheaper that way than as a numpy product, and it runs at the physics
+        # rate (20 times a control tick in paper_1dof).
+        (self._a00, self._a01), (self._a10, self._a11) = np.asarray(Ad, dtype=float).tolist()
+        self._b0, self._b1 = np.asarray(Bd, dtype=float)[:, 0].tolist()
+        self._output = [0.0] * size  # per joint: the output and its rate
+        self._rate = [0.0] * size
 
     @property
     def applied(self) -> np.ndarray:
         """The effort the actuator applies now [N m or N]."""
-        return self._state[:, 0].copy()
+        return np.array(self._output)
 
     def reset(self, applied: np.ndarray | None = None) -> None:
-        self._state[:] = 0.0
-        if applied is not None:
-            self._state[:, 0] = applied
+        size = len(self._output)
+        start = 0.0 if applied is None else np.asarray(applied, dtype=float)
+        self._output = np.broadcast_to(start, (size,)).tolist()
+        self._rate = [0.0] * size
 
     def step(self, command: np.ndarray) -> np.ndarray:
         """Advance one physics step with ``command`` held; return the applied effort after it."""
-        self._state = self._state @ self._Ad.T + command[:, None] * self._Bd[None, :]
-        return self._state[:, 0].copy()
+        return np.array(self.step_values(np.asarray(command, dtype=float).tolist()))
+
+    def step_values(self, command: list[float]) -> list[float]:
+        """:meth:`step` in Python floats, for a plant that works in them."""
+        a00, a01, a10, a11, b0, b1 = self._a00, self._a01, self._a10, self._a11, self._b0, self._b1
+        y, r = self._output, self._rate
+        self._output = [
+            a00 * y_ + a01 * r_ + b0 * u for y_, r_, u in zip(y, r, command, strict=True)
+        ]
+        self._rate = [a10 * y_ + a11 * r_ + b1 * u for y_, r_, u in zip(y, r, command, strict=True)]
+        return self._output
 
 
 class DirectActuator:
@@ -63,6 +77,11 @@ class DirectActuator:
     def step(self, command: np.ndarray) -> np.ndarray:
         self._applied[:] = command
         return self._applied.copy()
+
+    def step_values(self, command: list[float]) -> list[float]:
+        """:meth:`step` in Python floats, for a plant that works in them."""
+        self._applied[:] = command
+        return list(command)
 
 
 Actuator = ButterworthActuator | DirectActuator

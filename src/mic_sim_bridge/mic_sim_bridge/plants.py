@@ -23,6 +23,7 @@ import math
 import os
 import sys
 import tempfile
+from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
@@ -215,8 +216,11 @@ class ChainPlant:
         states = pb.getJointStates(self._body, [0, 1, 2], physicsClientId=self._client)
         return np.array([s[0] for s in states]), np.array([s[1] for s in states])
 
-    def _forces(self, x: np.ndarray, v: np.ndarray) -> tuple[float, float, float]:
-        """(k1 spring tension, force the end-effector applies on the object, wall force on it)."""
+    def _forces(
+        self, x: Sequence[float] | np.ndarray, v: Sequence[float] | np.ndarray
+    ) -> tuple[float, float, float]:
+        """(k1 spring tension, force the end-effector applies on the object, wall force on it)
+        from the positions x1, x2, x3 [m] and velocities [m/s]."""
         f1 = self._k1 * (x[1] - x[0] - self._l1) + self._b1 * (v[1] - v[0])
         fe = self._k2 * (x[1] + self._l2 - x[2]) + self._b2 * (v[1] - v[2])
         fc = 0.0
@@ -227,22 +231,28 @@ class ChainPlant:
         return f1, fe, fc
 
     def step(self, commands: list[np.ndarray], hold: tuple[str, float] | None = None) -> None:
-        command = np.asarray(commands[0], dtype=np.float64)
+        """One control period: ``substeps`` physics steps, each with the actuator advanced and
+        the springs and the wall evaluated from the joint states PyBullet reports (in Python
+        floats: numpy's per-call cost was most of a physics step)."""
+        command = np.asarray(commands[0], dtype=np.float64).tolist()
+        body, client, joints = self._body, self._client, [0, 1, 2]
         for _ in range(self.scenario.physics.substeps):
             if hold is not None:
-                command = self.hold_efforts(*hold)[0]
-            self._applied = self._actuator.step(command)
-            x, v = self._state()
-            f1, fe, fc = self._forces(x, v)
-            forces = [float(self._applied[0] + f1), -f1 - fe, fe + fc]
-            pb.setJointMotorControlArray(
-                self._body,
-                [0, 1, 2],
-                pb.TORQUE_CONTROL,
-                forces=forces,
-                physicsClientId=self._client,
+                command = self.hold_efforts(*hold)[0].tolist()
+            (applied,) = self._actuator.step_values(command)
+            (x1, v1, _, _), (x2, v2, _, _), (x3, v3, _, _) = pb.getJointStates(
+                body, joints, physicsClientId=client
             )
-            pb.stepSimulation(physicsClientId=self._client)
+            f1, fe, fc = self._forces((x1, x2, x3), (v1, v2, v3))
+            pb.setJointMotorControlArray(
+                body,
+                joints,
+                pb.TORQUE_CONTROL,
+                forces=[applied + f1, -f1 - fe, fe + fc],
+                physicsClientId=client,
+            )
+            pb.stepSimulation(physicsClientId=client)
+        self._applied = np.array([applied])  # substeps >= 1 (the scenario checks it)
         self.time += self.scenario.physics.control_period_s
 
     def measure(self) -> Measurement:

@@ -154,6 +154,19 @@ def main() -> int:
                 f"{fmt(loop['ping_pong']['median_s'], 1e3, 3)} + compute median {fmt(s['compute_median_s'], 1e3, 3)}) | "
                 f"{fmt(s['latency_ratio_to_ping_pong_plus_compute'])} | - |"
             )
+        asleep = next(
+            (r for r in step.get("rows", []) if "after 1 ms asleep" in r["floor"]["name"]), None
+        )
+        if scenario == "dual_arm_box" and asleep and s.get("compute_median_s"):
+            # The tick inside the node: every tick of the loop starts after ~1 ms of other
+            # work, so its floor is the Pinocchio calls timed after 1 ms asleep.
+            floor_us = asleep["floor"]["median_us"]
+            lines.append(
+                f"| controller tick inside mic_node, {scenario} loop (tick start to the command's "
+                f"publish, /mic/state compute_time_s) | median {fmt(s['compute_median_s'], 1e6, 1)} us | "
+                f"{fmt(floor_us, digits=1)} us ({asleep['floor']['name']}, controller_step) | "
+                f"{fmt(s['compute_median_s'] * 1e6 / floor_us)} | 3.0 |"
+            )
         levers = [k for k in loop if k.startswith(f"loop_{scenario}_")]  # closed_loop.LEVERS
         for key in levers:
             b, lever = loop[key], key.removeprefix(f"loop_{scenario}_")

@@ -13,7 +13,8 @@
    printed beside it.
 4. Real-time mode: ticks late and tick jitter (from /sim/status), and the resident memory of
    each process at the start and the end of the run.
-5. The levers mic_run pulls by default, each turned off in the same run: the polling bridge
+5. The levers mic_run pulls by default, each turned off in the same run (each between two runs
+   with the defaults, whose mean it is compared with): the polling bridge
    (--sim-wait sleep), the CPU placement (--cpu-placement none, and the other placement,
    controller-apart) and /clock every 10 ticks (--clock-every 1) in lockstep, the placement
    in real time.
@@ -357,14 +358,23 @@ def main() -> int:
                 f"p99 {ms(latency.get('p99'))} ms (recorded: median {ms(recorded.get('median'))} ms), "
                 f"steal {pct(run.steal)}"
             )
-            # The levers mic_run pulls by default, each measured in the same run turned off.
-            for lever, lever_args, what in LEVERS:
+            # The levers mic_run pulls by default, each measured in the same run turned off,
+            # between two runs with the defaults: the VM's speed drifts within minutes, so a
+            # lever is compared with the mean of the default runs just before and after it.
+            defaults = [rtf]
+            for i, (lever, lever_args, what) in enumerate(LEVERS):
                 other = Path(tmp) / f"{scenario}_{lever}"
                 run_other = mic_run(scenario, args.seconds, other, *lever_args)
                 rtf_other = run_other.rtf
                 latency_other = sim_report(other).get("sensor_to_command_s", {})
+                again = mic_run(
+                    scenario, args.seconds, Path(tmp) / f"{scenario}_default_{i}", "--no-analyze"
+                )
+                defaults.append(again.rtf)
+                reference = (defaults[-2] + defaults[-1]) / 2.0
                 results[f"loop_{scenario}_{lever}"] = {
                     "rtf": rtf_other,
+                    "reference_rtf": reference,  # the defaults' runs before and after it
                     "latency_median_s": latency_other.get("p50"),
                     "latency_p99_s": latency_other.get("p99"),
                     "what": what,
@@ -373,8 +383,10 @@ def main() -> int:
                 print(
                     f"  {scenario:14s} the same with {what}: {rtf_other:5.2f}x, sensor-to-command "
                     f"median {ms(latency_other.get('p50'))} ms, p99 {ms(latency_other.get('p99'))} ms, "
-                    f"steal {pct(run_other.steal)}"
+                    f"steal {pct(run_other.steal)}; the defaults before and after it "
+                    f"{defaults[-2]:.2f}x, {defaults[-1]:.2f}x"
                 )
+            results[f"loop_{scenario}"]["default_rtfs"] = defaults
         size = joint_state_size(14)
         rtts = np.asarray(ping_pong(size, 2000, domain)) * 1e-9
         results["ping_pong"] = {

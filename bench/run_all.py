@@ -137,8 +137,14 @@ def main() -> int:
         )
     for scenario, target in (("paper_1dof", "RTF >= 3 (aim)"), ("dual_arm_box", "RTF >= 1, aim 2")):
         s = loop.get(f"loop_{scenario}", {})
+        defaults = s.get("default_rtfs") or []
+        spread = (
+            f"; all {len(defaults)} runs with the defaults {min(defaults):.2f}-{max(defaults):.2f}x"
+            if len(defaults) > 1
+            else ""
+        )
         lines.append(
-            f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x (steal {pct(s.get('cpu_steal_fraction'))}) | {fmt(s.get('floor_rtf'))}x (one process) | "
+            f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x (steal {pct(s.get('cpu_steal_fraction'))}{spread}) | {fmt(s.get('floor_rtf'))}x (one process) | "
             f"{fmt(s.get('ratio'))} | {target} |"
         )
         lines.append(
@@ -170,11 +176,17 @@ def main() -> int:
         levers = [k for k in loop if k.startswith(f"loop_{scenario}_")]  # closed_loop.LEVERS
         for key in levers:
             b, lever = loop[key], key.removeprefix(f"loop_{scenario}_")
-            if b.get("rtf") and s.get("rtf"):
+            reference = b.get("reference_rtf") or s.get(
+                "rtf"
+            )  # JSON from before the bracketing runs
+            if b.get("rtf") and reference:
+                which = (
+                    "the runs just before and after" if b.get("reference_rtf") else "the first run"
+                )
                 lines.append(
                     f"| lever: {b.get('what', lever)}, {scenario} | {fmt(b.get('rtf'))}x (steal {pct(b.get('cpu_steal_fraction'))}), "
                     f"median {fmt(b.get('latency_median_s'), 1e3, 3)} ms, p99 {fmt(b.get('latency_p99_s'), 1e3, 3)} ms | "
-                    f"{fmt(s.get('rtf'))}x with mic_run's defaults | {fmt(s.get('rtf') / b['rtf'])} (default / this) | "
+                    f"{fmt(reference)}x with mic_run's defaults ({which}) | {fmt(reference / b['rtf'])} (default / this) | "
                     "kept while > 1 |"
                 )
     rt = loop.get("realtime")

@@ -73,12 +73,17 @@ def main() -> int:
             json.loads((RESULTS / f"{name}.json").read_text())
             for name in ("controller_step", "analysis", "closed_loop")
         )
+        node_file = RESULTS / "node_tick.json"  # since 2026-12-17 20:00 UTC
+        node = json.loads(node_file.read_text()) if node_file.exists() else {}
         total_s = loop.get("total_benchmark_s")
     else:
         step = run(
             "controller_step.py",
             RESULTS / "controller_step.json",
             *(["--ticks", "500"] if quick else []),
+        )
+        node = run(
+            "node_tick.py", RESULTS / "node_tick.json", *(["--ticks", "400"] if quick else [])
         )
         analysis = run(
             "analysis.py",
@@ -108,6 +113,7 @@ def main() -> int:
         "",
         "CPU time stolen by the hypervisor (/proc/stat) while each benchmark ran: "
         f"controller_step {pct(step.get('cpu_steal_fraction'))}, "
+        f"node_tick {pct(node.get('cpu_steal_fraction'))}, "
         f"analysis {pct(analysis.get('cpu_steal_fraction'))}, "
         f"closed_loop {pct(loop.get('cpu_steal_fraction'))} (each closed-loop run's own in its "
         "row). Steal slows the figure and its floor alike only if it falls on both evenly: "
@@ -122,6 +128,11 @@ def main() -> int:
             f"| controller tick, {row['figure']['name']} | {fmt(row['figure']['median_us'], digits=1)} us | "
             f"{fmt(row['floor']['median_us'], digits=1)} us ({row['floor']['name']}) | {fmt(row['ratio'])} | "
             f"{row.get('target_ratio') or '-'} |"
+        )
+    for row in node.get("rows", []):
+        lines.append(
+            f"| {row['figure']['name']}: what the node adds around the law | {fmt(row['figure']['median_us'], digits=1)} us | "
+            f"{fmt(row['floor']['median_us'], digits=1)} us ({row['floor']['name']}) | {fmt(row['ratio'])} | - |"
         )
     for row in analysis.get("rows", []):
         lines.append(

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Protocol
 
 import numpy as np
@@ -39,33 +39,23 @@ class Trajectory(Protocol):
     def sample(self, t: float) -> RigidMotion: ...
 
 
-def _interpolated(
-    start_position: FloatArray,
-    start_rotation: FloatArray,
-    delta_position: FloatArray,
-    delta_rotvec: FloatArray,
-    s: float,
-    ds: float,
-    dds: float,
-) -> RigidMotion:
-    """The motion at path parameter s (with rates ds [1/s], dds [1/s^2]) along a straight line
-    in position and a fixed-axis rotation ``exp(s delta_rotvec) R_start``."""
-    twist = np.concatenate([ds * delta_position, ds * delta_rotvec])
-    accel = np.concatenate([dds * delta_position, dds * delta_rotvec])
-    return RigidMotion(
-        start_position + s * delta_position,
-        rotation_from_vector(s * delta_rotvec) @ start_rotation,
-        twist,
-        accel,
-    )
-
-
 @dataclass(frozen=True)
 class _Segment:
+    """A straight line in position and a fixed-axis rotation ``exp(s delta_rotvec) R_start``,
+    sampled at a path parameter s with rates ds [1/s] and dds [1/s^2]."""
+
     start_position: FloatArray
     start_rotation: FloatArray
     delta_position: FloatArray
     delta_rotvec: FloatArray
+    # (delta_position, delta_rotvec) as one 6-vector, and whether it rotates at all: what
+    # at() needs every tick, computed once.
+    delta: FloatArray = field(init=False, repr=False)
+    rotates: bool = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "delta", np.concatenate([self.delta_position, self.delta_rotvec]))
+        object.__setattr__(self, "rotates", bool(np.any(self.delta_rotvec != 0.0)))
 
     @classmethod
     def between(
@@ -91,14 +81,18 @@ class _Segment:
         return cls(p0, R0, p1 - p0, rotation_vector(R1 @ R0.T))
 
     def at(self, s: float, ds: float, dds: float) -> RigidMotion:
-        return _interpolated(
-            self.start_position,
-            self.start_rotation,
-            self.delta_position,
-            self.delta_rotvec,
-            s,
-            ds,
-            dds,
+        """The motion at path parameter s: twist and acceleration are the rates times the
+        displacement (the angular part along the fixed axis). Without a rotation the start's
+        orientation is the motion's, exactly as exp(0) R_start gives it."""
+        if self.rotates:
+            rotation = rotation_from_vector(s * self.delta_rotvec) @ self.start_rotation
+        else:
+            rotation = self.start_rotation.copy()
+        return RigidMotion(
+            self.start_position + s * self.delta_position,
+            rotation,
+            ds * self.delta,
+            dds * self.delta,
         )
 
 

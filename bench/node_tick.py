@@ -18,6 +18,7 @@ Usage: ``python bench/node_tick.py [--ticks N] [--json out.json]``
 from __future__ import annotations
 
 import argparse
+import os
 import time
 from typing import Any
 
@@ -62,6 +63,8 @@ class _Node(MicNode):
 
 def measure(ticks: int, asleep: bool) -> tuple[list[int], list[int]]:
     """(node tick, law alone) durations [ns] over ``ticks`` closed-loop ticks."""
+    # The node publishes its commands every tick: let nothing on this machine discover it.
+    os.environ["ROS_AUTOMATIC_DISCOVERY_RANGE"] = "OFF"
     context = Context()
     rclpy.init(context=context)
     node = _Node(context)

@@ -29,16 +29,21 @@ def test_the_butterworth_follows_its_step_response_at_every_physics_step() -> No
     np.testing.assert_array_equal(actuator.applied, out[-1])
 
 
-def test_step_values_is_step_in_floats_and_reset_starts_over() -> None:
-    a, b = ButterworthActuator(30.0, 1e-3, 2), ButterworthActuator(30.0, 1e-3, 2)
-    rng = np.random.default_rng(1)
-    for _ in range(50):
-        u = rng.normal(0.0, 100.0, 2)
-        assert a.step(u).tolist() == b.step_values(u.tolist())
-    a.reset(np.array([5.0, -1.0]))
-    assert a.applied.tolist() == [5.0, -1.0]
-    a.reset()
-    assert a.step(np.zeros(2)).tolist() == [0.0, 0.0]
+def test_reset_to_an_effort_starts_at_rest_there() -> None:
+    """reset(applied): the output at ``applied`` and its rate zero, so holding that command
+    keeps it (the filter's gain at rest is 1); reset() starts from zero again."""
+    actuator = ButterworthActuator(30.0, 1e-3, 2)
+    actuator.step(np.array([50.0, -20.0]))
+    actuator.reset(np.array([5.0, -1.0]))
+    assert actuator.applied.tolist() == [5.0, -1.0]
+    for _ in range(200):
+        held = actuator.step(np.array([5.0, -1.0]))
+    np.testing.assert_allclose(held, [5.0, -1.0], rtol=1e-12)
+    actuator.reset()
+    assert actuator.step(np.zeros(2)).tolist() == [0.0, 0.0]
+    returned = actuator.step_values([1.0, 1.0])
+    returned[0] = 1e9  # the caller's list, not the filter's state
+    assert actuator.applied.tolist()[0] < 1.0
 
 
 def test_the_direct_actuator_applies_the_command() -> None:

@@ -18,6 +18,7 @@ from rclpy.parameter import Parameter
 from rclpy.serialization import deserialize_message
 
 from mic_controller import topics
+from mic_controller.core.laws import ControlOutput, Diagnostics, ObjectState
 from mic_controller.core.spatial import rotation_from_quaternion, rotation_from_vector
 from mic_controller.core.trajectory import MinimumJerk
 from mic_controller.mic_node import MicNode
@@ -32,8 +33,19 @@ SCENARIO = load_scenario("dual_arm_box")
 PERIOD_NS = 1_000_000
 
 
+class _CountingPublisher:
+    """Stands in for the command publisher: counts what would go out."""
+
+    def __init__(self) -> None:
+        self.sent = 0
+
+    def publish(self, data: bytes) -> None:
+        self.sent += 1
+
+
 class IntakeNode(MicNode):
-    """A mic_node whose tick only notes its stamp: the law is not what is tested here."""
+    """A mic_node whose tick only notes its stamp (the law is not what is tested here); it
+    counts the samples taken whole and the commands re-sent (for a re-sent tick)."""
 
     def __init__(self, context: Context, estimator: str, whole: bool) -> None:
         super().__init__(
@@ -46,13 +58,18 @@ class IntakeNode(MicNode):
         )
         self.ticks: list[int] = []
         self.whole = whole
+        self.taken_whole = 0
+        self.commands = _CountingPublisher()
+        self.pub_cmd = self.commands  # type: ignore[assignment]
 
     def _tick(self, stamp: int) -> None:
         self._last_tick_ns = stamp
         self.ticks.append(stamp)
 
     def _take_bundle(self, bundle: Any) -> bool:
-        return self.whole and super()._take_bundle(bundle)
+        taken = self.whole and super()._take_bundle(bundle)
+        self.taken_whole += taken
+        return taken
 
 
 @pytest.fixture(params=["fd1", "exact"])
@@ -89,7 +106,8 @@ def measurement(rng: np.random.Generator) -> Measurement:
 
 
 def held(node: IntakeNode) -> dict[str, Any]:
-    """What the node holds of each topic: stamps and values, arrays as lists (bit for bit)."""
+    """What the node holds of each topic: stamps and values, arrays as their bytes (bit for
+    bit, the sign of a zero included)."""
 
     def plain(value: Any) -> Any:
         if value is None:
@@ -97,8 +115,8 @@ def held(node: IntakeNode) -> dict[str, Any]:
         if isinstance(value, tuple):
             return [plain(v) for v in value]
         if isinstance(value, np.ndarray):
-            return value.tolist()
-        return [value.position.tolist(), value.rotation.tolist(), value.twist.tolist()]
+            return (value.dtype.str, value.shape, value.tobytes())
+        return [plain(value.position), plain(value.rotation), plain(value.twist)]
 
     return {
         topic: (s.stamp_ns, s.refused_stamp_ns, plain(s.value)) for topic, s in node.latest.items()
@@ -113,15 +131,43 @@ def feed(nodes: list[IntakeNode], data: bytes) -> None:
 def test_the_whole_image_stores_what_the_parts_store(nodes: list[IntakeNode]) -> None:
     rng = np.random.default_rng(3)
     images = SensorImages(nodes[0].all_joints, nodes[0].arm_names)
-    whole_taken = 0
     for k in range(1, 40):
-        data = images.fill(k * PERIOD_NS, measurement(rng))
-        before = nodes[0].ticks[:]
-        feed(nodes, data)
+        m = measurement(rng)
+        if k % 5 == 0:  # a zero of either sign, and a value no tick reads (the effort) not finite
+            m.arms[0].q[2], m.arms[1].wrench_on_object[0] = -0.0, 0.0
+            m.arms[1].effort[3] = np.nan
+        feed(nodes, images.fill(k * PERIOD_NS, m))
         assert held(nodes[0]) == held(nodes[1])
-        whole_taken += nodes[0].ticks != before
     assert nodes[0].ticks == nodes[1].ticks == [k * PERIOD_NS for k in range(1, 40)]
-    assert whole_taken == 39
+    assert nodes[0].taken_whole == 38  # all but the first (deserialized: a new layout)
+
+
+def test_the_arms_and_joints_in_another_order_are_taken_each_to_its_own(
+    nodes: list[IntakeNode],
+) -> None:
+    """/sim/sensors listing the arms last first and each arm's joints backwards holds what the
+    node's own order holds: each value gathered to its own joint and arm."""
+    rng = np.random.default_rng(8)
+    node, other = nodes
+    other.whole = True
+    straight = SensorImages(node.all_joints, node.arm_names)
+    names = [j for joints in node.arm_joints[::-1] for j in joints[::-1]]
+    backwards = SensorImages(names, node.arm_names[::-1])
+    for k in range(1, 6):
+        m = measurement(rng)
+        arms = [
+            ArmMeasurement(
+                a.q[::-1].copy(), a.qdot[::-1].copy(), a.effort[::-1].copy(), a.wrench_on_object
+            )
+            for a in m.arms[::-1]
+        ]
+        turned = Measurement(
+            arms, m.object_position, m.object_rotation, m.object_twist, m.contact_wrench
+        )
+        callback(node)(straight.fill(k * PERIOD_NS, m))
+        callback(other)(backwards.fill(k * PERIOD_NS, turned))
+        assert held(node) == held(other)
+    assert node.taken_whole == other.taken_whole == 4
 
 
 def test_what_the_whole_image_cannot_take_goes_to_the_parts(nodes: list[IntakeNode]) -> None:
@@ -155,19 +201,40 @@ def test_what_the_whole_image_cannot_take_goes_to_the_parts(nodes: list[IntakeNo
     assert held(nodes[0]) == held(nodes[1])
     assert nodes[0].latest[topics.OBJECT_ODOM].refused_stamp_ns == 5 * PERIOD_NS
 
-    # The same tick again (the bridge re-sends one it got no answer for): not a new tick.
+    # A joint position infinite, then the body twist NaN: /joint_states, then the odometry
+    # refused, the other parts taken.
+    m = measurement(rng)
+    m.arms[0].q[1] = np.inf
+    feed(nodes, images.fill(6 * PERIOD_NS, m))
+    assert held(nodes[0]) == held(nodes[1])
+    assert nodes[0].latest[topics.JOINT_STATES].refused_stamp_ns == 6 * PERIOD_NS
+    m = measurement(rng)
+    m.object_twist[4] = np.nan
+    data = images.fill(7 * PERIOD_NS, m)
+    feed(nodes, data)
+    assert held(nodes[0]) == held(nodes[1])
+    assert nodes[0].latest[topics.OBJECT_ODOM].refused_stamp_ns == 7 * PERIOD_NS
+    assert nodes[0].taken_whole == 1  # tick 2 alone: every other one above went to the parts
+
+    # The same tick again (the bridge re-sends one it got no answer for): not a new tick, but
+    # its command sent again, by either path.
+    data = images.fill(8 * PERIOD_NS, measurement(rng))
+    feed(nodes, data)
+    sent = [node.commands.sent for node in nodes]
     feed(nodes, data)
     assert held(nodes[0]) == held(nodes[1])
     assert nodes[0].ticks == nodes[1].ticks
+    assert [node.commands.sent for node in nodes] == [n + 1 for n in sent]
+    assert nodes[0].taken_whole == 2
 
     # Sensor time back by more than a second (a restarted simulator): started over. (The
     # parts stored before /joint_states are forgotten with the old run's, so the first tick
     # after the restart waits for its next sample, either way.)
-    for k in (6, 2000, 7, 8):
+    for k in (9, 2000, 10, 11):
         feed(nodes, images.fill(k * PERIOD_NS, measurement(rng)))
         assert held(nodes[0]) == held(nodes[1])
     assert nodes[0].ticks == nodes[1].ticks
-    assert nodes[0].ticks[-2:] == [2000 * PERIOD_NS, 8 * PERIOD_NS]
+    assert nodes[0].ticks[-2:] == [2000 * PERIOD_NS, 11 * PERIOD_NS]
 
 
 class TickingNode(MicNode):
@@ -305,5 +372,97 @@ def test_mic_state_holds_what_the_tick_computed(rclpy_context: Context) -> None:
         assert list(state.jacobian_damping) == [0.0, 0.0]
         last = node.published[3][1].diagnostics
         assert state.grasp_condition_number == last.grasp_condition_number
+    finally:
+        node.destroy_node()
+
+
+def test_every_mic_state_field_gets_its_own_value(rclpy_context: Context) -> None:
+    """A tick's output with a distinct number in every element, written into /mic/state:
+    each field reads back its own (a reordering of the one scatter's index would not)."""
+    node = TickingNode(rclpy_context)
+    try:
+        n, joints = len(node.arm_names), len(node.all_joints)
+        counter = iter(range(1, 10_000))
+
+        def distinct(*shape: int) -> np.ndarray:
+            size = int(np.prod(shape))
+            return np.array([next(counter) + 0.5 for _ in range(size)]).reshape(shape)
+
+        d = Diagnostics(
+            object_error=distinct(6),
+            object_error_rate=distinct(6),
+            object_accel_commanded=distinct(6),
+            contact_wrench_estimated=distinct(6),
+            object_wrench_required=distinct(6),
+            ee_wrench_required=distinct(n, 6),
+            ee_wrench_internal=distinct(n, 6),
+            ee_error=distinct(n, 6),
+            ee_error_rate=distinct(n, 6),
+            jacobian_damping=distinct(n),
+            grasp_condition_number=float(next(counter)),
+            grasp_regularization=float(next(counter)),
+        )
+        sizes = [len(j) for j in node.arm_joints]
+        unsaturated = [distinct(k) for k in sizes]
+        saturated = [np.arange(k) % 3 == 1 for k in sizes]
+        output = ControlOutput([distinct(k) for k in sizes], unsaturated, saturated, d)
+        effort = distinct(joints)
+        position, measured = distinct(3), [distinct(6) for _ in range(n)]
+        node.latest[topics.OBJECT_ODOM].value = ObjectState(position, np.eye(3), distinct(6))
+        for arm, wrench in zip(node.arm_names, measured, strict=True):
+            node.latest[topics.ft_wrench(arm)].value = wrench
+        node._desired = node.trajectory.sample(1.2)
+        node._fill_state(1_234_000_000, effort, output, 0, 0.25)
+        state = deserialize_message(node._state.image.tobytes(), MicState)
+
+        assert list(state.effort_commanded) == effort.tolist()
+        assert list(state.effort_unsaturated) == np.concatenate(unsaturated).tolist()
+        assert list(state.effort_saturated) == np.concatenate(saturated).tolist()
+        assert state.status & MicState.STATUS_EFFORT_SATURATED and state.status & (
+            MicState.STATUS_JACOBIAN_DAMPED
+        )
+        assert vector(state.object_pose.position) == position.tolist()
+        o = state.object_pose.orientation
+        assert [o.x, o.y, o.z, o.w] == [0.0, 0.0, 0.0, 1.0]
+        assert vector(state.object_pose_desired.position) == node._desired.position.tolist()
+        o = state.object_pose_desired.orientation
+        assert [o.x, o.y, o.z, o.w] == [0.0, 0.0, 0.0, 1.0]
+        assert vector(state.object_position_error) + vector(state.object_orientation_error) == (
+            d.object_error.tolist()
+        )
+        twist = state.object_twist_error
+        assert vector(twist.linear) + vector(twist.angular) == d.object_error_rate.tolist()
+        assert wrench_list(state.contact_wrench_estimated) == d.contact_wrench_estimated.tolist()
+        assert wrench_list(state.object_wrench_required) == d.object_wrench_required.tolist()
+        assert list(state.jacobian_damping) == d.jacobian_damping.tolist()
+        assert state.grasp_condition_number == d.grasp_condition_number
+        assert state.grasp_regularization == d.grasp_regularization
+        assert state.compute_time_s == 0.25
+        for i in range(n):
+            assert wrench_list(state.ee_wrench_required[i]) == d.ee_wrench_required[i].tolist()
+            assert wrench_list(state.ee_wrench_internal[i]) == d.ee_wrench_internal[i].tolist()
+            assert wrench_list(state.ee_wrench_measured[i]) == measured[i].tolist()
+            assert vector(state.ee_position_error[i]) == d.ee_error[i, :3].tolist()
+            assert vector(state.ee_orientation_error[i]) == d.ee_error[i, 3:].tolist()
+
+        # A safe-output tick after it: the law's diagnostics zero, the grasp's numbers kept.
+        node._fill_state(1_235_000_000, effort, None, MicState.STATUS_STALE_SENSORS, 0.5)
+        state = deserialize_message(node._state.image.tobytes(), MicState)
+        assert list(state.effort_unsaturated) == effort.tolist() and not any(state.effort_saturated)
+        for zeroed in (
+            vector(state.object_position_error) + vector(state.object_orientation_error),
+            vector(state.object_twist_error.linear) + vector(state.object_twist_error.angular),
+            wrench_list(state.contact_wrench_estimated),
+            wrench_list(state.object_wrench_required),
+            list(state.jacobian_damping),
+            *(wrench_list(w) for w in (*state.ee_wrench_required, *state.ee_wrench_internal)),
+            *(vector(v) for v in (*state.ee_position_error, *state.ee_orientation_error)),
+        ):
+            assert zeroed == [0.0] * len(zeroed)
+        assert (state.grasp_condition_number, state.grasp_regularization) == (
+            d.grasp_condition_number,
+            d.grasp_regularization,
+        )
+        assert state.compute_time_s == 0.5 and state.status == MicState.STATUS_STALE_SENSORS
     finally:
         node.destroy_node()

@@ -606,7 +606,11 @@ class MicNode(Node):
         sample held, and all its values are finite and its quaternion non-zero: the bridge's
         every tick. Then each part is stored as its own reader would store it, and the tick
         runs once. False (nothing taken): the caller takes the parts one by one, with their
-        checks, refusals and messages."""
+        checks, refusals and messages.
+
+        One difference from the parts, by design: the parts try a tick after each part they
+        store, so a tick held back (``wait_for_subscriber``) may run on a half-stored sample
+        when the gate opens mid-way; the whole image runs it once, complete."""
         stamp = bundle.stamp()
         if stamp is None:
             return False
@@ -663,18 +667,21 @@ class MicNode(Node):
         velocity = image.field("joint_states.velocity")
         readers.append(lambda: self._take_joints(js_stamp.get_ns(), position, velocity, index))
 
-        # The whole-image reader: every value in one gather, in the order
-        # q, q' (controller order), each wrench (the order above), pose (7), body twist (6).
-        words = image.float64_words()
-        gather = [image.float64_at("joint_states.position") + index]
-        gather.append(image.float64_at("joint_states.velocity") + index)
-        gather += [image.float64_at(f"{at}wrench.force.x") + np.arange(6) for at in wrench_at]
-        gather.append(image.float64_at("object_odom.pose.pose.position.x") + np.arange(7))
-        gather.append(image.float64_at("object_odom.twist.twist.linear.x") + np.arange(6))
-        n = len(index)
+        # The whole-image reader: every value in one gather, in the order q, q' (controller
+        # order), each wrench (the arms', then the contact's), the pose (7), the body twist (6);
+        # each part stored, in that order, where its own reader stores it.
+        def leaves(prefix: str, parts: tuple[str, ...], axes: str) -> list[str]:
+            return [f"{prefix}.{part}.{a}" for part in parts for a in axes]
+
+        paths = [f for at in wrench_at for f in leaves(f"{at}wrench", ("force", "torque"), "xyz")]
+        paths += leaves("object_odom.pose.pose", ("position",), "xyz")
+        paths += leaves("object_odom.pose.pose", ("orientation",), "xyzw")
+        paths += leaves("object_odom.twist.twist", ("linear", "angular"), "xyz")
+        n, k = len(index), len(wrench_at)
+        joints = [image.float64_at(f"joint_states.{f}") + index for f in ("position", "velocity")]
         bundle = _BundleReader(
-            words=words,
-            index=np.concatenate(gather),
+            words=image.float64_words(),
+            index=np.concatenate([*joints, image.float64_index(paths)]),
             stamp=image.common_stamp(
                 [f"{at}header.stamp" for at in wrench_at]
                 + ["object_odom.header.stamp", "joint_states.header.stamp"]
@@ -683,8 +690,8 @@ class MicNode(Node):
                 self.latest[t] for t in (*wrench_topics, topics.OBJECT_ODOM, topics.JOINT_STATES)
             ],
             joints=n,
-            wrenches=[2 * n + 6 * k for k in range(len(wrench_at))],
-            odom=2 * n + 6 * len(wrench_at),
+            wrenches=[2 * n + 6 * i for i in range(k)],
+            odom=2 * n + 6 * k,
         )
         return readers, bundle
 
@@ -1053,7 +1060,7 @@ def _object_state(pose: np.ndarray, body_twist: np.ndarray, rotation: np.ndarray
     """The measured object of an odometry sample: pose = position (3) and quaternion (4),
     ``body_twist`` in nav_msgs/Odometry's child_frame_id (the object's body frame),
     ``rotation`` the quaternion's; the twist goes to the world frame."""
-    twist = (body_twist.reshape(2, 3) @ rotation.T).reshape(6)  # R v, R w
+    twist = np.concatenate([rotation @ body_twist[:3], rotation @ body_twist[3:]])
     return ObjectState(pose[:3].copy(), rotation, twist)
 
 
@@ -1064,7 +1071,8 @@ class _BundleReader:
     ``words[index]`` gathers every value: q and q' (``joints`` each, controller order), the
     wrenches (6 each, at ``wrenches``), the object's pose (7, at ``odom``) and body twist (6).
     ``stamp()``: the parts' common stamp [ns], None if they differ. ``held``: where each part
-    is stored, in take order: the wrenches, the odometry, /joint_states."""
+    is stored, in the order :meth:`MicNode._take_bundle` stores them: the wrenches (the arms',
+    then the contact's), the odometry, /joint_states."""
 
     words: np.ndarray
     index: np.ndarray

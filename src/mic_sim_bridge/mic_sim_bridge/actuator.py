@@ -58,7 +58,7 @@ class ButterworthActuator:
             a00 * y_ + a01 * r_ + b0 * u for y_, r_, u in zip(y, r, command, strict=True)
         ]
         self._rate = [a10 * y_ + a11 * r_ + b1 * u for y_, r_, u in zip(y, r, command, strict=True)]
-        return self._output
+        return list(self._output)
 
 
 class DirectActuator:

@@ -4,8 +4,10 @@ processes, the recording is analysed by mic_analyze, and the figures are judged.
 from __future__ import annotations
 
 import json
+import re
 import subprocess
 import sys
+import time
 from pathlib import Path
 from typing import Any
 
@@ -176,10 +178,28 @@ def test_mic_run_stops_everything_on_sigint_and_keeps_the_recording(
 ) -> None:
     import signal  # noqa: PLC0415
 
+    # 30 s of sim time: the first progress line past 0 % (whichever percentage it reads:
+    # mic_run reports the status it got, which can be past 10 % already) leaves most of the
+    # run to interrupt.
     proc = procs.start(
-        [MIC_RUN, "--scenario", "paper_1dof", "--law", "mic", "--out", tmp_path], name="mic_run"
+        [
+            MIC_RUN,
+            "--scenario",
+            "paper_1dof",
+            "--law",
+            "mic",
+            "--duration",
+            "30",
+            "--out",
+            tmp_path,
+        ],
+        name="mic_run",
     )
-    assert proc.wait_for_output("10 %", 120.0), proc.output()
+    started = re.compile(r"^ +[1-9]\d* % ", re.MULTILINE)  # a tenth of the run or more done
+    deadline = time.monotonic() + 120.0
+    while not started.search(proc.output()) and proc.popen.poll() is None:
+        assert time.monotonic() < deadline, proc.output()
+        time.sleep(0.05)
     proc.signal(signal.SIGINT)
     assert proc.wait(timeout=60) == 130, proc.output()
     assert "interrupted; recording:" in proc.output()
@@ -194,7 +214,7 @@ def test_mic_run_stops_everything_on_sigint_and_keeps_the_recording(
     assert report.returncode == 0, report.stderr
     data = json.loads(report.stdout)
     assert data["complete"], "SIGINT closes the file with its summary and index"
-    assert 0.5 < data["duration_s"] < 10.0
+    assert 0.5 < data["duration_s"] < 30.0
 
 
 def test_a_child_that_fails_stops_the_run_with_its_error(procs: Processes, tmp_path: Path) -> None:

@@ -66,7 +66,14 @@ from mic_controller.ros_runtime import (
     subscriber_listens,
 )
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario, ScenarioError, load_scenario
-from mic_controller.wire import WireImage, raw_input_callback
+from mic_controller.wire import (
+    WireImage,
+    pose_fields,
+    raw_input_callback,
+    twist_fields,
+    vector3_fields,
+    wrench_fields,
+)
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
@@ -670,13 +677,8 @@ class MicNode(Node):
         # The whole-image reader: every value in one gather, in the order q, q' (controller
         # order), each wrench (the arms', then the contact's), the pose (7), the body twist (6);
         # each part stored, in that order, where its own reader stores it.
-        def leaves(prefix: str, parts: tuple[str, ...], axes: str) -> list[str]:
-            return [f"{prefix}.{part}.{a}" for part in parts for a in axes]
-
-        paths = [f for at in wrench_at for f in leaves(f"{at}wrench", ("force", "torque"), "xyz")]
-        paths += leaves("object_odom.pose.pose", ("position",), "xyz")
-        paths += leaves("object_odom.pose.pose", ("orientation",), "xyzw")
-        paths += leaves("object_odom.twist.twist", ("linear", "angular"), "xyz")
+        paths = [f for at in wrench_at for f in wrench_fields(f"{at}wrench")]
+        paths += pose_fields("object_odom.pose.pose") + twist_fields("object_odom.twist.twist")
         n, k = len(index), len(wrench_at)
         joints = [image.float64_at(f"joint_states.{f}") + index for f in ("position", "velocity")]
         bundle = _BundleReader(
@@ -1099,29 +1101,23 @@ class _StateImage:
         self.object_pose = im.pose("object_pose")
         self.object_pose_desired = im.pose("object_pose_desired")
 
-        def pose(p: str) -> list[str]:
-            return [f"{p}.position.{a}" for a in "xyz"] + [f"{p}.orientation.{a}" for a in "xyzw"]
-
-        def wrench(p: str) -> list[str]:
-            return [f"{p}.{part}.{a}" for part in ("force", "torque") for a in "xyz"]
-
         # The law's diagnostics, in the order of ControlOutput's: e (position, rotation vector),
         # e' (linear, angular), F_c_hat, the object's required wrench, the damping per arm,
         # each arm's required and internal wrench, each arm's e~ (position, rotation vector).
         diagnostics = (
-            [f"object_position_error.{a}" for a in "xyz"]
-            + [f"object_orientation_error.{a}" for a in "xyz"]
-            + [f"object_twist_error.{part}.{a}" for part in ("linear", "angular") for a in "xyz"]
-            + wrench("contact_wrench_estimated")
-            + wrench("object_wrench_required")
+            vector3_fields("object_position_error")
+            + vector3_fields("object_orientation_error")
+            + twist_fields("object_twist_error")
+            + wrench_fields("contact_wrench_estimated")
+            + wrench_fields("object_wrench_required")
             + ["jacobian_damping"]
-            + [f for i in range(n) for f in wrench(f"ee_wrench_required[{i}]")]
-            + [f for i in range(n) for f in wrench(f"ee_wrench_internal[{i}]")]
+            + [f for i in range(n) for f in wrench_fields(f"ee_wrench_required[{i}]")]
+            + [f for i in range(n) for f in wrench_fields(f"ee_wrench_internal[{i}]")]
             + [
-                f"{field}[{i}].{a}"
+                f
                 for i in range(n)
                 for field in ("ee_position_error", "ee_orientation_error")
-                for a in "xyz"
+                for f in vector3_fields(f"{field}[{i}]")
             ]
         )
         # What _fill_state writes each tick, in its order: the efforts commanded, the measured
@@ -1129,9 +1125,9 @@ class _StateImage:
         # diagnostics, then compute_time_s and the grasp's two numbers.
         self.index = im.float64_index(
             ["effort_commanded"]
-            + pose("object_pose")
-            + pose("object_pose_desired")
-            + [f for i in range(n) for f in wrench(f"ee_wrench_measured[{i}]")]
+            + pose_fields("object_pose")
+            + pose_fields("object_pose_desired")
+            + [f for i in range(n) for f in wrench_fields(f"ee_wrench_measured[{i}]")]
             + ["effort_unsaturated"]
             + diagnostics
             + ["compute_time_s", "grasp_condition_number", "grasp_regularization"]

@@ -53,6 +53,33 @@ def type_name_of(msg_type: Any) -> str:
     return f"{package}/msg/{msg_type.__name__}"
 
 
+# The scalar fields of the geometry_msgs types a tick reads or writes, in message order: what
+# the views below span and what float64_index takes.
+def vector3_fields(prefix: str) -> list[str]:
+    """Vector3 / Point at ``prefix``: x, y, z."""
+    return [f"{prefix}.{a}" for a in "xyz"]
+
+
+def quaternion_fields(prefix: str) -> list[str]:
+    """Quaternion at ``prefix``: x, y, z, w."""
+    return [f"{prefix}.{a}" for a in "xyzw"]
+
+
+def pose_fields(prefix: str) -> list[str]:
+    """Pose at ``prefix``: position x, y, z, orientation x, y, z, w."""
+    return vector3_fields(f"{prefix}.position") + quaternion_fields(f"{prefix}.orientation")
+
+
+def wrench_fields(prefix: str) -> list[str]:
+    """Wrench at ``prefix``: force x, y, z, torque x, y, z."""
+    return vector3_fields(f"{prefix}.force") + vector3_fields(f"{prefix}.torque")
+
+
+def twist_fields(prefix: str) -> list[str]:
+    """Twist at ``prefix``: linear x, y, z, angular x, y, z."""
+    return vector3_fields(f"{prefix}.linear") + vector3_fields(f"{prefix}.angular")
+
+
 class WireImage:
     """The serialized bytes of one message, with writable numpy views on its numeric fields.
 
@@ -116,27 +143,24 @@ class WireImage:
 
     def vector3(self, prefix: str) -> NDArray[np.float64]:
         """The view of a geometry_msgs Vector3 / Point at ``prefix`` (x, y, z)."""
-        return self.block([f"{prefix}.x", f"{prefix}.y", f"{prefix}.z"])
+        return self.block(vector3_fields(prefix))
 
     def wrench(self, prefix: str) -> NDArray[np.float64]:
         """The view of a geometry_msgs Wrench at ``prefix``: force x, y, z, torque x, y, z."""
-        return self.block([f"{prefix}.{p}.{a}" for p in ("force", "torque") for a in "xyz"])
+        return self.block(wrench_fields(prefix))
 
     def quaternion(self, prefix: str) -> NDArray[np.float64]:
         """The view of a geometry_msgs Quaternion at ``prefix`` (x, y, z, w)."""
-        return self.block([f"{prefix}.{a}" for a in "xyzw"])
+        return self.block(quaternion_fields(prefix))
 
     def pose(self, prefix: str) -> NDArray[np.float64]:
         """The view of a geometry_msgs Pose at ``prefix``: position x, y, z, then the
         orientation quaternion x, y, z, w."""
-        return self.block(
-            [f"{prefix}.position.{a}" for a in "xyz"]
-            + [f"{prefix}.orientation.{a}" for a in "xyzw"]
-        )
+        return self.block(pose_fields(prefix))
 
     def twist(self, prefix: str) -> NDArray[np.float64]:
         """The view of a geometry_msgs Twist at ``prefix``: linear x, y, z, angular x, y, z."""
-        return self.block([f"{prefix}.{p}.{a}" for p in ("linear", "angular") for a in "xyz"])
+        return self.block(twist_fields(prefix))
 
     def float64_words(self) -> NDArray[np.float64]:
         """The message's bytes after the 4-byte encapsulation header, as float64 words: CDR

@@ -25,9 +25,25 @@ def mic_run(procs: Processes, out: Path, scenario: str, law: str, *extra: str) -
     )
     code = proc.wait(timeout=600)
     assert code == 0, proc.output()[-4000:]
+    assert_closing_line_is_the_bridges(proc.output(), out / f"{scenario}_{law}")
     metrics = json.loads((out / f"{scenario}_{law}" / "metrics.json").read_text())
     assert metrics["complete"], metrics
     return metrics
+
+
+def assert_closing_line_is_the_bridges(output: str, run_dir: Path) -> None:
+    """mic_run's closing line reports the wall time and real-time factor the bridge measured
+    from its first step (sim_timing.json), not mic_run's own view (which began at the first
+    /sim/status it happened to receive, and once read 2.37x for a 0.85x run)."""
+    closing = re.search(
+        r"^mic_run: ([\d.]+) s of sim time in ([\d.]+) s of wall time \(([\d.]+)x real time\)$",
+        output,
+        re.MULTILINE,
+    )
+    assert closing is not None, output[-2000:]
+    timing = json.loads((run_dir / "sim_timing.json").read_text())
+    assert float(closing.group(2)) == pytest.approx(timing["wall_s"], abs=0.051)
+    assert float(closing.group(3)) == pytest.approx(timing["real_time_factor"], abs=0.0051)
 
 
 def case_study(law: str) -> dict[str, Any]:

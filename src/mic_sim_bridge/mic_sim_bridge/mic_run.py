@@ -215,9 +215,9 @@ class Progress:
         self.tty = sys.stdout.isatty()
         self._last_decile = -1
 
-    def show(self, sim_time: float, wall: float) -> None:
+    def show(self, sim_time: float, rtf: float) -> None:
+        """``sim_time`` [s] reached, at ``rtf`` (sim seconds per wall second so far)."""
         fraction = min(1.0, sim_time / self.duration) if self.duration > 0 else 1.0
-        rtf = sim_time / wall if wall > 0 else 0.0
         if self.tty:
             bar = "#" * int(30 * fraction)
             print(
@@ -439,6 +439,22 @@ def child_failure(
     return "\n".join(lines)
 
 
+def closing_timing(timing_file: Path, duration: float, seen_s: float, seen_wall: float) -> str:
+    """The run's wall time and real-time factor as the bridge measured them from its first step
+    (its timing report), else as mic_run saw them: ``seen_s`` [s] of sim time in ``seen_wall``
+    [s] between the first and the last /sim/status it received."""
+    try:
+        report = json.loads(timing_file.read_text())
+        wall, rtf = float(report["wall_s"]), float(report["real_time_factor"])
+    except (OSError, ValueError, KeyError, TypeError):
+        rtf = seen_s / seen_wall if seen_wall > 0 else 0.0
+        return (
+            f"{duration:g} s of sim time; {seen_s:.2f} s of it in {seen_wall:.1f} s of wall time "
+            f"({rtf:.2f}x real time; the bridge's timing report is missing)"
+        )
+    return f"{duration:g} s of sim time in {wall:.1f} s of wall time ({rtf:.2f}x real time)"
+
+
 def recording_after_failure(mcap: Path, codes: dict[str, int]) -> str:
     """One line on the recording of a run that a failed child ended."""
     code = codes.get("mic_record")
@@ -568,7 +584,12 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
             )
             wait_for_recorder(node, run, deadline, scenario)
             progress = Progress(duration)
+            # The first status mic_run sees can come seconds into the run (its subscription
+            # matches the bridge's publisher whenever discovery gets to it): the real-time
+            # factor counts from that status's tick, not from tick 0.
             sim_started = None
+            started_tick = 0
+            seen_s = wall = 0.0
             # The recorder and the nodes' event threads become SCHED_BATCH once the commands
             # flow: while the recorder discovers and subscribes to the nodes' topics it must
             # not wait behind them (in real time the bridge runs on meanwhile, and a recorder
@@ -598,7 +619,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     if status is None:
                         continue
                 if status.tick > 0 and sim_started is None:
-                    sim_started = time.monotonic()
+                    sim_started, started_tick = time.monotonic(), status.tick
                 if scheduling_pending and status.commands_accepted > 0:
                     scheduling_pending = False
                     if args.cpu_placement.endswith("-apart"):
@@ -609,14 +630,13 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                         # runs when the node waits instead of preempting it mid-tick.
                         run.set_batch("sim_node", "dds.ev.")
                         run.set_batch("mic_node", "dds.ev.")
-                progress.show(
-                    status.tick / scenario.physics.control_rate_hz,
-                    time.monotonic() - (sim_started or time.monotonic()),
-                )
+                rate = scenario.physics.control_rate_hz
+                wall = time.monotonic() - sim_started if sim_started is not None else 0.0
+                seen_s = (status.tick - started_tick) / rate  # sim time since that status
+                progress.show(status.tick / rate, seen_s / wall if wall > 0 else 0.0)
                 if status.tick >= ticks:
                     break
             progress.done()
-            wall = time.monotonic() - (sim_started or started)
         except ChildFailedError as exc:
             codes = run.stop_all()
             raise ChildFailedError(
@@ -641,9 +661,7 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
         )
         raise RunError(f"a child did not stop cleanly:\n{details}")
     if not interrupted:
-        print(
-            f"mic_run: {duration:g} s of sim time in {wall:.1f} s of wall time ({duration / wall:.2f}x real time)"
-        )
+        print(f"mic_run: {closing_timing(out_dir / 'sim_timing.json', duration, seen_s, wall)}")
     if not args.no_analyze and mcap.exists():
         report = subprocess.run(
             [str(executable("mic_controller", "mic_analyze")), str(mcap), "--json"],

@@ -221,8 +221,8 @@ def mic_run(scenario: str, seconds: float, out: Path, *extra: str) -> LoopRun:
     text = log.read_text(errors="replace")
     if proc.returncode != 0:
         raise RuntimeError(f"mic_run failed:\n{text[-3000:]}")
-    match = re.search(r"of wall time \(([\d.]+)x real time\)", text)
-    rtf = float(match.group(1)) if match else float("nan")
+    # The bridge's own figure, from its first step (mic_run's closing line says the same).
+    rtf = float(sim_report(out).get("real_time_factor") or "nan")
     metrics_file = next(out.glob("*/metrics.json"), None)
     metrics = json.loads(metrics_file.read_text()) if metrics_file else {}
     return LoopRun(rtf, metrics, rss, steal)

@@ -1,6 +1,6 @@
 """Minimal peers for the loop benchmarks, run as separate processes.
 
-    _loop_peers.py echo NAMES      answer every /joint_states with a zero EffortCommand (raw CDR in)
+    _loop_peers.py echo NAMES      answer every /sim/sensors with a zero EffortCommand (raw CDR in)
     _loop_peers.py pong            echo every /bench/ping back on /bench/pong, raw
     _loop_peers.py ping N SIZE     send N pings of SIZE bytes one at a time; print RTTs [ns] as JSON
 
@@ -18,10 +18,9 @@ import time
 import rclpy
 from rclpy.experimental import EventsExecutor
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from sensor_msgs.msg import JointState
 from std_msgs.msg import UInt8MultiArray
 
-from mic_msgs.msg import EffortCommand
+from mic_msgs.msg import EffortCommand, SimSensors
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 
@@ -34,18 +33,19 @@ def _stop_flag() -> dict[str, bool]:
 
 
 def echo(names: list[str]) -> None:
-    """A command-echo controller: zero efforts for the stamp of each /joint_states (no decoding:
-    the stamp is the first 8 bytes after the 4-byte CDR encapsulation header)."""
+    """A controller that costs nothing: zero efforts for the stamp of each /sim/sensors, the one
+    message a lockstep tick of the bridge waits on mic_node for (no decoding: the stamp of its
+    first part, the JointState, is the first 8 bytes after the 4-byte CDR encapsulation header)."""
     node = rclpy.create_node("bench_echo")
     pub = node.create_publisher(EffortCommand, "/mic/effort_command", QOS)
     cmd = EffortCommand(joint_names=names, effort=[0.0] * len(names))
 
-    def on_joints(raw: bytes) -> None:
+    def on_sensors(raw: bytes) -> None:
         sec, nanosec = struct.unpack_from("<iI", raw, 4)
         cmd.header.stamp.sec, cmd.header.stamp.nanosec = sec, nanosec
         pub.publish(cmd)
 
-    node.create_subscription(JointState, "/joint_states", on_joints, QOS, raw=True)
+    node.create_subscription(SimSensors, "/sim/sensors", on_sensors, QOS, raw=True)
     spin(node)
 
 

@@ -2,8 +2,10 @@
 
     python bench/closed_loop.py [--seconds 5] [--realtime-seconds 60] [--json out.json]
 
-1. sim_node in lockstep with a minimal command-echo peer, ticks per second, against the same
-   plant stepped alone in this process (the floor) -- both scenarios.
+1. sim_node in lockstep with a minimal command-echo peer (a controller that costs nothing, placed
+   and answering /sim/sensors as mic_node does under mic_run; no recorder), ticks per second,
+   against the same plant stepped alone in this process (the floor) -- both scenarios. It is
+   also the ceiling of the full loop's real-time factor: the bridge and DDS alone.
 2. The full three-process loop (sim_node + mic_node + mic_record through mic_run, lockstep), its
    real-time factor, against the same scenario and controller code closed in one process.
 3. Sensor-to-command latency of that loop, as the bridge measures it (from the first sensor
@@ -64,7 +66,10 @@ def plant_floor(scenario_name: str, ticks: int) -> float:
 
 
 def sim_with_echo(scenario_name: str, ticks: int, domain: int) -> float:
-    """Ticks per second of sim_node in lockstep with the echo peer (from its own log timing)."""
+    """Ticks per second of sim_node in lockstep with the echo peer, a controller that costs
+    nothing, as mic_run runs the bridge and mic_node (sim_node polling on a core of its own, the
+    peer on the other, /clock every 10 ticks) but with no recorder: what the bridge and DDS
+    leave of a 1 kHz loop's budget for the controller and the recorder."""
     from mic_controller import topics  # noqa: PLC0415
     from mic_controller.scenario import load_scenario  # noqa: PLC0415
 
@@ -84,6 +89,10 @@ def sim_with_echo(scenario_name: str, ticks: int, domain: int) -> float:
                     f"max_ticks:={ticks}",
                     "-p",
                     "status_period_ticks:=100000000",
+                    "-p",
+                    "wait:=poll",
+                    "-p",
+                    "clock_period_ticks:=10",
                 ],
                 stdout=handle,
                 stderr=subprocess.STDOUT,
@@ -92,6 +101,10 @@ def sim_with_echo(scenario_name: str, ticks: int, domain: int) -> float:
             echo = subprocess.Popen(
                 [sys.executable, str(HERE / "_loop_peers.py"), "echo", names], env=env
             )
+            cpus = sorted(os.sched_getaffinity(0))
+            if len(cpus) >= 2:  # mic_run's simulator-apart placement
+                os.sched_setaffinity(sim.pid, {cpus[0]})
+                os.sched_setaffinity(echo.pid, set(cpus[1:]))
             try:
                 rate = _rate_from_status(domain, ticks, sim)
             finally:

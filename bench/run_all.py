@@ -158,6 +158,14 @@ def main() -> int:
             f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x (steal {pct(s.get('cpu_steal_fraction'))}{spread}) | {fmt(s.get('floor_rtf'))}x (one process) | "
             f"{fmt(s.get('ratio'))} | {target} |"
         )
+        echo = loop.get(f"sim_step_{scenario}", {}).get("ticks_per_s")
+        if echo and s.get("rtf"):
+            # Both scenarios run at 1 kHz: the echo loop's ticks per second / 1000 is its RTF.
+            lines.append(
+                f"| full loop RTF against its ceiling, {scenario}: the bridge with a controller that "
+                f"costs nothing (echo peer, no recorder) | {fmt(s.get('rtf'))}x | {fmt(echo / 1000.0)}x "
+                f"(sim_node + echo) | {fmt(s['rtf'] / (echo / 1000.0))} | - |"
+            )
         lines.append(
             f"| sensor-to-command latency at the bridge, {scenario} | median {fmt(s.get('latency_median_s'), 1e3, 3)} ms, "
             f"p99 {fmt(s.get('latency_p99_s'), 1e3, 3)} ms (recorded: median {fmt(s.get('recorded_latency_median_s'), 1e3, 3)} ms) | ping-pong median {fmt(loop.get('ping_pong', {}).get('median_s'), 1e3, 3)} ms | "

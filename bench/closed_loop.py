@@ -16,10 +16,11 @@
 4. Real-time mode: ticks late and tick jitter (from /sim/status), and the resident memory of
    each process at the start and the end of the run.
 5. The levers mic_run pulls by default, each turned off in the same run (each between two runs
-   with the defaults, whose mean it is compared with): the polling bridge
-   (--sim-wait sleep), the CPU placement (--cpu-placement none, and the other placement,
-   controller-apart) and /clock every 10 ticks (--clock-every 1) in lockstep, the placement
-   in real time.
+   with the defaults, whose mean it is compared with): in lockstep the bridge blocking while it
+   waits (--sim-wait poll), the CPU placement (--cpu-placement none, and the other placement,
+   simulator-apart), both at once (the defaults before 2026-12-17 22:00 UTC), /clock every 10
+   ticks (--clock-every 1), the separate topics' order and the event threads' policy; the
+   placement in real time.
 Figures are printed next to their floors and as ratios; nothing is asserted.
 """
 
@@ -182,12 +183,18 @@ def sim_report(out: Path) -> dict[str, Any]:
 # mic_run's defaults that the benchmark turns off one at a time, in the same run:
 # (result key suffix, mic_run arguments, what the row says).
 LEVERS = (
-    ("sleep", ("--sim-wait", "sleep"), "the bridge blocking (--sim-wait sleep)"),
+    ("poll", ("--sim-wait", "poll"), "the bridge polling (--sim-wait poll)"),
     ("unplaced", ("--cpu-placement", "none"), "the processes unplaced (--cpu-placement none)"),
     (
-        "controller_apart",
-        ("--cpu-placement", "controller-apart"),
-        "mic_node apart instead of sim_node (--cpu-placement controller-apart)",
+        "simulator_apart",
+        ("--cpu-placement", "simulator-apart"),
+        "sim_node apart instead of mic_node (--cpu-placement simulator-apart)",
+    ),
+    (
+        "former_defaults",
+        ("--cpu-placement", "simulator-apart", "--sim-wait", "poll"),
+        "the former defaults: sim_node apart and polling "
+        "(--cpu-placement simulator-apart --sim-wait poll)",
     ),
     ("clock", ("--clock-every", "1"), "/clock every tick (--clock-every 1)"),
     (

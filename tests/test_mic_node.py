@@ -13,6 +13,7 @@ from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
+from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
 from harness import Proc, Processes, TopicProbe, executable_path
@@ -429,6 +430,37 @@ def test_a_sim_sensors_message_without_every_arm_is_refused_naming_the_arms(
     assert probe.spin_until(refused, 30.0, [node]), node.output()
     assert "need one wrench for each of ['left', 'right']" in node.output()
     assert not commands and node.popen.poll() is None
+
+
+def test_on_its_timer_mic_node_answers_the_first_sample_before_the_clock_moves(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """tick_source: timer (real time under mic_run) ticks on a /clock timer, but its first tick
+    runs on the first complete sample: a bridge that starts its clock only at the first command
+    (sim_node's start_after_command) gets one. After it, samples alone start no tick; the
+    clock moving does."""
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    clock = probe.publisher(topics.CLOCK, Clock)
+    node = start_mic_node(procs, "scenario:=paper_1dof", "tick_source:=timer", "use_sim_time:=true")
+    sim = FakeSim(probe, "paper_1dof")
+    assert probe.spin_until(
+        lambda: (sim.publish(), probe.spin_until(lambda: bool(commands), 0.2))[1], 60.0, [node]
+    ), node.output()
+    first = stamp_ms(commands[0])
+    assert 0 <= first < sim.tick
+    for _ in range(5):  # the clock stands still: no timer tick
+        sim.publish()
+        probe.spin_until(lambda: False, 0.1)
+    assert len(commands) == 1, [stamp_ms(c) for c in commands]
+    for _ in range(20):  # the clock moves with the samples: the timer ticks on the newest
+        tick = sim.publish()
+        msg = Clock()
+        msg.clock.sec, msg.clock.nanosec = divmod(tick * 1_000_000, 1_000_000_000)
+        clock.publish(msg)
+        probe.spin_until(lambda: False, 0.02)
+    assert probe.spin_until(lambda: len(commands) > 5, 10.0, [node]), node.output()
+    stamps = [stamp_ms(c) for c in commands]
+    assert stamps == sorted(set(stamps)) and stamps[-1] > first + 5, stamps
 
 
 def test_no_command_leaves_before_the_awaited_subscriber_listens(

@@ -485,6 +485,29 @@ def test_real_time_waits_for_the_named_subscriber_and_then_misses_no_tick(
     assert "subscribes to the sensor topics: stepping" in sim.output()
 
 
+def test_real_time_with_start_after_command_starts_its_clock_at_the_first_command(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """start_after_command (mic_run sets it in real time): tick 0 goes out again and again and
+    the clock stands still while no command comes, so that a controller still starting up does
+    not leave the first seconds to the watchdog; at the first command the bridge steps on the
+    wall clock."""
+    clock = probe.subscribe(topics.CLOCK, Clock)
+    joints = probe.subscribe(topics.JOINT_STATES, JointState)
+    sim = start_sim(procs, "paper_1dof", "mode:=realtime", "start_after_command:=true")
+    assert probe.spin_until(lambda: len(joints) >= 3, 30.0, [sim]), sim.output()[-2000:]
+    assert {stamp_s(m) for m in joints} == {0.0}  # re-sent every 0.5 s, not stepped
+    assert {(m.clock.sec, m.clock.nanosec) for m in clock} == {(0, 0)}
+    assert "watchdog: no commands" not in sim.output()
+    command = probe.publisher(topics.effort_commands("arm"), Float64MultiArray)
+    assert probe.spin_until(
+        lambda: (command.publish(Float64MultiArray(data=[0.0])), stamp_s(joints[-1]) > 0.3)[1],
+        20.0,
+        [sim],
+    ), sim.output()[-2000:]
+    assert "real time starts" in sim.output()
+
+
 def test_in_lockstep_no_sensor_goes_out_before_the_named_subscriber_listens(
     procs: Processes, probe: TopicProbe
 ) -> None:

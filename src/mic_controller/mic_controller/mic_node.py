@@ -11,7 +11,8 @@ Each tick: the latest /joint_states, /<arm>/ft_sensor/wrench, /object/odom (and
 /<arm>/effort_controller/commands and /mic/effort_command (stamped with the sensor time it
 answers), diagnostics on /mic/state. With ``tick_source: sensors`` a tick runs as soon as every
 required topic has delivered the sample of a new time stamp (lockstep with the simulator);
-with ``tick_source: timer`` a timer at ``control_rate_hz`` uses the newest samples. With
+with ``tick_source: timer`` a timer at ``control_rate_hz`` uses the newest samples (the first
+tick, before the sensor clock has moved, runs on the first complete sample). With
 ``sensor_input: sim_sensors`` those sensor values come from the simulation bridge's
 /sim/sensors instead, one message per tick with the same contracts and the same checks.
 
@@ -407,7 +408,7 @@ class MicNode(Node):
         self.counters.refuse(topic)
         if stamp_ns is not None and topic in self.latest:
             self.latest[topic].refused_stamp_ns = stamp_ns
-            if self.tick_source == "sensors" and topic != topics.JOINT_STATES:
+            if self._first_on_sensors() and topic != topics.JOINT_STATES:
                 self._maybe_tick()
         key = f"refused:{topic}:{reason.split(':', maxsplit=1)[0]}"
         if key not in self._warned:
@@ -639,7 +640,7 @@ class MicNode(Node):
         now = time.monotonic()
         for held, value in zip(bundle.held, parts, strict=True):
             held.stamp_ns, held.received_wall, held.value = stamp, now, value
-        if self.tick_source == "sensors":
+        if self.tick_source == "sensors" or self._last_tick_ns < 0:  # see _first_on_sensors
             self._maybe_tick()
         return True
 
@@ -746,7 +747,7 @@ class MicNode(Node):
         latest.stamp_ns = stamp_ns
         latest.received_wall = now
         latest.value = value
-        if self.tick_source == "sensors":
+        if self._first_on_sensors():
             self._maybe_tick()
 
     def _start_over(self, held_ns: int, stamp_ns: int) -> None:
@@ -763,6 +764,13 @@ class MicNode(Node):
         self.controller.reset()
 
     # ----------------------------------------------------------------- ticking
+    def _first_on_sensors(self) -> bool:
+        """Whether a new sample starts a tick: always with ``tick_source: sensors``; with
+        ``timer`` only until the first tick (and again after a restarted simulator). A bridge
+        that starts its clock at the first command (sim_node's ``start_after_command``) then
+        gets one, and the timer, which runs on that clock, takes over."""
+        return self.tick_source == "sensors" or self._last_tick_ns < 0
+
     def _maybe_tick(self) -> None:
         """Run a tick when every required topic holds a sample of the newest stamp."""
         stamp = self.latest[topics.JOINT_STATES].stamp_ns
@@ -798,7 +806,7 @@ class MicNode(Node):
 
     def _check_liveness(self) -> None:
         if not self._gate_open:
-            if self.tick_source == "sensors":
+            if self._first_on_sensors():
                 self._maybe_tick()  # the held sample, once the subscriber listens
             else:
                 self._subscriber_is_listening()

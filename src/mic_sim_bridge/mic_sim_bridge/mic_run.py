@@ -271,23 +271,28 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "--cpu-placement",
         choices=PLACEMENTS,
         default="auto",
-        help="auto (default): simulator-apart. simulator-apart: sim_node gets a core of its "
-        "own, mic_node and mic_record share another; controller-apart: mic_node gets a core "
-        "of its own, sim_node and mic_record share another; in both mic_record runs as "
-        "SCHED_BATCH once the commands flow (it never preempts the process it shares a core "
-        "with when it wakes up). Measured on 2 cores, dual_arm_box, lockstep: "
-        "simulator-apart 0.85-0.92x, controller-apart 0.76-0.81x, unplaced 0.77-0.85x real "
-        "time; real time: 4.4-7.6 %% vs 17.7-21.3 %% late ticks unplaced. none: the kernel "
-        "places the processes; pair: sim_node and mic_node share one core, mic_record gets "
-        "the others (with --sim-wait sleep; measured slower: 0.59x)",
+        help="auto (default): controller-apart in lockstep, simulator-apart in real time. "
+        "simulator-apart: sim_node gets a core of its own, mic_node and mic_record share "
+        "another; controller-apart: mic_node gets a core of its own, sim_node and mic_record "
+        "share another; in both mic_record runs as SCHED_BATCH once the commands flow (it never "
+        "preempts the process it shares a core with when it wakes up). Measured on 2 cores, "
+        "lockstep, 4 s runs interleaved: controller-apart with the bridge blocking (the "
+        "recorder works while the bridge waits, mic_node has a core to itself) against "
+        "simulator-apart with the bridge polling, dual_arm_box 0.95x vs 0.87x (faster in 10 "
+        "of 12 pairs), paper_1dof 0.92x vs 0.84x (5 of 6); real time, simulator-apart: "
+        "4.4-7.6 %% vs 17.7-21.3 %% late ticks unplaced. none: the kernel places the "
+        "processes; pair: sim_node and mic_node share one core, mic_record gets the others "
+        "(with --sim-wait sleep; measured slower: 0.59x)",
     )
     parser.add_argument(
         "--sim-wait",
-        choices=("poll", "sleep"),
-        default="poll",
-        help="poll (default): sim_node waits for commands and ticks busy (one core busy; "
-        "measured on 2 cores, dual_arm_box: lockstep ~10 %% faster, real time 38-49 %% -> "
-        "7-17 %% late ticks); sleep: it blocks in its executor",
+        choices=("auto", "poll", "sleep"),
+        default="auto",
+        help="auto (default): sleep in lockstep, poll in real time. poll: sim_node waits for "
+        "commands and ticks busy (one core busy; measured on 2 cores, dual_arm_box, real time: "
+        "38-49 %% -> 7-17 %% late ticks against sleep); sleep: it blocks in its executor, "
+        "which in lockstep leaves its core to mic_record while mic_node computes (see "
+        "--cpu-placement)",
     )
     parser.add_argument(
         "--controller-tick",
@@ -346,8 +351,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         parser.error("--controller-tick timer needs --realtime: lockstep steps on the answers")
     if args.realtime and args.clock_every != 1:
         parser.error("--clock-every must be 1 with --realtime: mic_node's timer runs on /clock")
+    if args.sim_wait == "auto":
+        args.sim_wait = "poll" if args.realtime else "sleep"
     if args.cpu_placement == "auto":
-        args.cpu_placement = "simulator-apart"
+        args.cpu_placement = "simulator-apart" if args.realtime else "controller-apart"
     if args.cpu_placement == "pair" and args.sim_wait == "poll":
         parser.error(
             "--cpu-placement pair puts sim_node and mic_node on one core, where a polling "
@@ -547,6 +554,10 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                     f"wait:={args.sim_wait}",
                     "-p",
                     "start_after_subscriber:=mic_record",
+                    # Real time starts its clock at mic_node's first command, not while the
+                    # controller still starts up (lockstep waits for it anyway).
+                    "-p",
+                    f"start_after_command:={str(args.realtime).lower()}",
                     "-p",
                     f"timing_report:={out_dir / 'sim_timing.json'}",
                     "-p",

@@ -24,7 +24,8 @@ Modes:
             as the loop allows. Before the first command the world waits (and re-publishes).
   realtime  Steps on the wall clock at the control rate with the latest commands held, and
             measures its tick jitter. A tick that starts late first takes every command
-            already received.
+            already received. With ``start_after_command`` (mic_run sets it) the wall clock
+            starts at the first command, tick 0 re-sent meanwhile.
 Both measure the sensor-to-command time (first sensor message out to the bridge taking the
 answering command; tick 0 not counted) and, with ``timing_report``, write it and the real-time factor to a JSON file at the end.
 In both, when commands stop for longer than the watchdog's ``command_timeout_s`` (wall clock;
@@ -135,6 +136,13 @@ class SimNode(Node):
             "to /joint_states, the wrist wrenches, /object/odom and /sim/contact_wrench, and "
             "each of those publishers has matched it: no tick goes by unrecorded, in real time "
             "nor in lockstep (where the controller answers only what it was sent); empty: at once",
+        )
+        self.start_after_command = self._param(
+            "start_after_command",
+            False,
+            "real time: the wall clock starts once a command has come (tick 0's sensors and "
+            "/clock re-sent meanwhile, as lockstep always does), so that a controller still "
+            "starting up does not leave the first seconds to the watchdog; false: at once",
         )
         self.separate_after_command = self._param(
             "separate_after_command",
@@ -703,14 +711,40 @@ def drain_commands(node: SimNode, executor: Any, limit: int = 64) -> None:
             return
 
 
+def wait_for_first_command(node: SimNode, executor: Any, stop: Any) -> None:
+    """Real time with ``start_after_command``: re-send tick 0 every REPUBLISH_PERIOD_S until a
+    command comes (the controller may not have discovered the bridge yet, or still be starting
+    up). It is taken: the first step applies it."""
+    waiting_since = time.monotonic()
+    warned = False
+    while not stop.requested and rclpy.utilities.ok() and node.commands_seen == 0:
+        node.wait_once(executor, 0.005)
+        now = time.monotonic()
+        if now - node._published_wall > REPUBLISH_PERIOD_S:
+            node.publish_sensors()
+            node.publish_status()
+        if not warned and now - waiting_since > START_PATIENCE_S:
+            warned = True
+            node.get_logger().warning(
+                "real time not started yet: waiting for a first command (parameter "
+                "start_after_command)"
+            )
+    if node.commands_seen and not stop.requested:
+        node.get_logger().info(
+            f"first command after {time.monotonic() - waiting_since:.2f} s: real time starts"
+        )
+
+
 def run_realtime(node: SimNode, executor: Any, stop: Any) -> None:
     """Step on the wall clock at the control rate with the latest commands held."""
     period = node.period_ns * 1e-9
     wait_for_start_subscriber(node, executor, stop)
-    next_tick = time.monotonic()
-    last_start = None
     node.publish_sensors()
     node.publish_status()
+    if node.start_after_command:
+        wait_for_first_command(node, executor, stop)
+    next_tick = time.monotonic()
+    last_start = None
     while not stop.requested and rclpy.utilities.ok() and not node.finished:
         next_tick += period
         waited = False

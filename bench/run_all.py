@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
+import statistics
 import subprocess
 import sys
 import time
@@ -148,23 +150,28 @@ def main() -> int:
         )
     for scenario, target in (("paper_1dof", "RTF >= 3 (aim)"), ("dual_arm_box", "RTF >= 1, aim 2")):
         s = loop.get(f"loop_{scenario}", {})
-        defaults = s.get("default_rtfs") or []
-        spread = (
-            f"; all {len(defaults)} runs with the defaults {min(defaults):.2f}-{max(defaults):.2f}x"
+        defaults = [r for r in s.get("default_rtfs") or [] if math.isfinite(r)]  # nan: no read
+        # The figure: the median of every run with the defaults (the first and one after each
+        # lever), which the VM's drift moves less than any one of them.
+        rtf = statistics.median(defaults) if len(defaults) > 1 else s.get("rtf")
+        figure = (
+            f"{fmt(rtf)}x, the median of {len(defaults)} runs with the defaults "
+            f"({min(defaults):.2f}-{max(defaults):.2f}x; the first {fmt(s.get('rtf'))}x)"
             if len(defaults) > 1
-            else ""
+            else f"{fmt(rtf)}x"
         )
+        floor_rtf = s.get("floor_rtf")
         lines.append(
-            f"| full loop RTF, {scenario} | {fmt(s.get('rtf'))}x (steal {pct(s.get('cpu_steal_fraction'))}{spread}) | {fmt(s.get('floor_rtf'))}x (one process) | "
-            f"{fmt(s.get('ratio'))} | {target} |"
+            f"| full loop RTF, {scenario} | {figure} (steal {pct(s.get('cpu_steal_fraction'))}) | {fmt(floor_rtf)}x (one process) | "
+            f"{fmt(rtf / floor_rtf if rtf and floor_rtf else None)} | {target} |"
         )
         echo = loop.get(f"sim_step_{scenario}", {}).get("ticks_per_s")
-        if echo and s.get("rtf"):
+        if echo and rtf:
             # Both scenarios run at 1 kHz: the echo loop's ticks per second / 1000 is its RTF.
             lines.append(
                 f"| full loop RTF against its ceiling, {scenario}: the bridge with a controller that "
-                f"costs nothing (echo peer, no recorder) | {fmt(s.get('rtf'))}x | {fmt(echo / 1000.0)}x "
-                f"(sim_node + echo) | {fmt(s['rtf'] / (echo / 1000.0))} | - |"
+                f"costs nothing (echo peer, no recorder) | {fmt(rtf)}x | {fmt(echo / 1000.0)}x "
+                f"(sim_node + echo) | {fmt(rtf / (echo / 1000.0))} | - |"
             )
         lines.append(
             f"| sensor-to-command latency at the bridge, {scenario} | median {fmt(s.get('latency_median_s'), 1e3, 3)} ms, "

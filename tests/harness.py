@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -86,6 +87,24 @@ class Proc:
                 return text in self.output()
             time.sleep(0.05)
         return False
+
+    def wait_for_match(self, pattern: str, timeout: float) -> bool:
+        """Wait until the regular expression ``pattern`` (``^`` and ``$`` at each line) matches
+        stdout or stderr, or the process exits."""
+        regex = re.compile(pattern, re.MULTILINE)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            if regex.search(self.output()):
+                return True
+            if self.popen.poll() is not None:
+                return regex.search(self.output()) is not None
+            time.sleep(0.05)
+        return False
+
+
+# mic_run's first progress line past 0 % (it shows the first /sim/status it received, which can
+# come a tenth of the run or more in: discovery).
+MIC_RUN_PROGRESS = r"^ +[1-9]\d* % "
 
 
 class Processes:

@@ -12,7 +12,7 @@ from typing import Any
 
 import pytest
 
-from harness import Processes, children_of, executable_path
+from harness import MIC_RUN_PROGRESS, Processes, children_of, executable_path
 
 MIC_RUN = executable_path("mic_sim_bridge", "mic_run")
 
@@ -38,7 +38,7 @@ def policies_while_running(procs: Processes, tmp_path: Path, *extra: str) -> dic
             "--scenario",
             "paper_1dof",
             "--duration",
-            "2",
+            "10",
             "--out",
             out,
             "--no-analyze",
@@ -46,8 +46,10 @@ def policies_while_running(procs: Processes, tmp_path: Path, *extra: str) -> dic
         ],
         name="mic_run",
     )
-    assert run.wait_for_output("20 %", 180.0), run.output()
-    time.sleep(0.3)  # mic_run sets the policies at its first status after the commands flow
+    # mic_run sets the policies at its first status after the commands flow, before it shows
+    # that status's progress line.
+    assert run.wait_for_match(MIC_RUN_PROGRESS, 180.0), run.output()
+    time.sleep(0.3)
     children = children_of(run.popen.pid)
     found = {}
     for node in ("sim_node", "mic_node", "mic_record"):

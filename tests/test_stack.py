@@ -7,13 +7,12 @@ import json
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 from typing import Any
 
 import pytest
 
-from harness import Processes, executable_path
+from harness import MIC_RUN_PROGRESS, Processes, executable_path
 
 pytestmark = [pytest.mark.ros, pytest.mark.slow]
 MIC_RUN = executable_path("mic_sim_bridge", "mic_run")
@@ -211,11 +210,7 @@ def test_mic_run_stops_everything_on_sigint_and_keeps_the_recording(
         ],
         name="mic_run",
     )
-    started = re.compile(r"^ +[1-9]\d* % ", re.MULTILINE)  # a tenth of the run or more done
-    deadline = time.monotonic() + 120.0
-    while not started.search(proc.output()) and proc.popen.poll() is None:
-        assert time.monotonic() < deadline, proc.output()
-        time.sleep(0.05)
+    assert proc.wait_for_match(MIC_RUN_PROGRESS, 120.0), proc.output()
     proc.signal(signal.SIGINT)
     assert proc.wait(timeout=60) == 130, proc.output()
     assert "interrupted; recording:" in proc.output()

@@ -215,20 +215,22 @@ class Progress:
         self.tty = sys.stdout.isatty()
         self._last_decile = -1
 
-    def show(self, sim_time: float, rtf: float) -> None:
-        """``sim_time`` [s] reached, at ``rtf`` (sim seconds per wall second so far)."""
+    def show(self, sim_time: float, rtf: float | None) -> None:
+        """``sim_time`` [s] reached, at ``rtf`` (sim seconds per wall second so far; None at
+        the first status, which has nothing to count from)."""
         fraction = min(1.0, sim_time / self.duration) if self.duration > 0 else 1.0
+        speed = f"  ({rtf:4.2f}x real time)" if rtf is not None else ""
         if self.tty:
             bar = "#" * int(30 * fraction)
             print(
-                f"\r  [{bar:<30}] {sim_time:6.2f} / {self.duration:.2f} s sim  ({rtf:4.2f}x real time)",
+                f"\r  [{bar:<30}] {sim_time:6.2f} / {self.duration:.2f} s sim{speed}",
                 end="",
                 flush=True,
             )
-        elif int(10 * fraction) > self._last_decile:
-            self._last_decile = int(10 * fraction)
+        elif int(10 * fraction + 1e-9) > self._last_decile:  # 1.2 / 3.0 is 0.3999...
+            self._last_decile = int(10 * fraction + 1e-9)
             print(
-                f"  {100 * fraction:3.0f} %  {sim_time:6.2f} / {self.duration:.2f} s sim  ({rtf:4.2f}x real time)",
+                f"  {100 * fraction:3.0f} %  {sim_time:6.2f} / {self.duration:.2f} s sim{speed}",
                 flush=True,
             )
 
@@ -644,7 +646,9 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
                 rate = scenario.physics.control_rate_hz
                 wall = time.monotonic() - sim_started if sim_started is not None else 0.0
                 seen_s = (status.tick - started_tick) / rate  # sim time since that status
-                progress.show(status.tick / rate, seen_s / wall if wall > 0 else 0.0)
+                progress.show(
+                    status.tick / rate, seen_s / wall if seen_s > 0 and wall > 0 else None
+                )
                 if status.tick >= ticks:
                     break
             progress.done()

@@ -20,6 +20,7 @@ from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import JointState
 
 from harness import (
+    MIC_RUN_PROGRESS,
     Proc,
     Processes,
     TopicProbe,
@@ -112,7 +113,7 @@ def start_mic_node(procs: Processes) -> Proc:
 def test_a_sigkilled_mic_node_under_mic_run_is_named_held_by_the_watchdog_and_recorded(
     procs: Processes, tmp_path: Path
 ) -> None:
-    """mic_node is SIGKILLed 1 s into a lockstep paper_1dof run under mic_run.
+    """mic_node is SIGKILLed once a lockstep paper_1dof run under mic_run is under way.
 
     Expected: mic_run notices (it polls its children every 0.1 s), names the dead child and the
     signal, and -- before stopping the others -- lets the simulator's watchdog engage: after its
@@ -124,10 +125,10 @@ def test_a_sigkilled_mic_node_under_mic_run_is_named_held_by_the_watchdog_and_re
     than the last command, /sim/status with watchdog_active, sim_node's warning on /rosout)."""
     out = tmp_path / "runs"
     run = procs.start(
-        [MIC_RUN, "--scenario", "paper_1dof", "--duration", "5", "--out", out, "--no-analyze"],
+        [MIC_RUN, "--scenario", "paper_1dof", "--duration", "10", "--out", out, "--no-analyze"],
         name="mic_run",
     )
-    assert run.wait_for_output("20 %", 180.0), run.output()
+    assert run.wait_for_match(MIC_RUN_PROGRESS, 180.0), run.output()
     pid = next(p for p, cmd in children_of(run.popen.pid).items() if "/mic_node " in cmd)
     killed_wall, killed = time.time(), time.monotonic()
     os.kill(pid, signal.SIGKILL)

@@ -280,8 +280,10 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "preempts the process it shares a core with when it wakes up). Measured on 2 cores, "
         "lockstep, 4 s runs interleaved: controller-apart with the bridge blocking (the "
         "recorder works while the bridge waits, mic_node has a core to itself) against "
-        "simulator-apart with the bridge polling, dual_arm_box 0.95x vs 0.87x (faster in 10 "
-        "of 12 pairs), paper_1dof 0.92x vs 0.84x (5 of 6); real time, simulator-apart: "
+        "simulator-apart with the bridge polling, at a middling hour of the VM dual_arm_box "
+        "0.95x vs 0.87x (faster in 10 of 12 pairs), paper_1dof 0.92x vs 0.84x (5 of 6); at a "
+        "fast hour the other way round, dual_arm_box 1.09x vs 1.17x (slower in 5 of 6); real "
+        "time, simulator-apart: "
         "4.4-7.6 %% vs 17.7-21.3 %% late ticks unplaced. none: the kernel places the "
         "processes; pair: sim_node and mic_node share one core, mic_record gets the others "
         "(with --sim-wait sleep; measured slower: 0.59x)",

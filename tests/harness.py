@@ -173,9 +173,11 @@ class TopicProbe:
         self.qos = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
         self.messages: dict[str, list[Any]] = {}
 
-    def subscribe(self, topic: str, msg_type: type, raw: bool = False) -> list[Any]:
+    def subscribe(
+        self, topic: str, msg_type: type, raw: bool = False, qos: Any = None
+    ) -> list[Any]:
         store: list[Any] = self.messages.setdefault(topic, [])
-        self.node.create_subscription(msg_type, topic, store.append, self.qos, raw=raw)
+        self.node.create_subscription(msg_type, topic, store.append, qos or self.qos, raw=raw)
         return store
 
     def publisher(self, topic: str, msg_type: type) -> Any:

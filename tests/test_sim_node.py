@@ -485,6 +485,24 @@ def test_real_time_waits_for_the_named_subscriber_and_then_misses_no_tick(
     assert "subscribes to the sensor topics: stepping" in sim.output()
 
 
+def test_a_subscriber_that_joins_after_the_run_still_gets_its_last_status(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """/sim/status is transient local: mic_run's subscription may match only after a short run
+    is over (discovery), and must still see the run's last status to end it."""
+    from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+
+    sim = start_sim(procs, "paper_1dof", "mode:=realtime", "max_ticks:=30")
+    assert sim.wait_for_output("scenario finished after 30 ticks", 60.0), sim.output()[-2000:]
+    late = QoSProfile(
+        depth=1, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+    )
+    status = probe.subscribe(topics.SIM_STATUS, SimStatus, qos=late)
+    assert probe.spin_until(lambda: bool(status) and status[-1].tick == 30, 20.0, [sim]), [
+        s.tick for s in status
+    ]
+
+
 def test_real_time_with_start_after_command_starts_its_clock_at_the_first_command(
     procs: Processes, probe: TopicProbe
 ) -> None:

@@ -519,8 +519,17 @@ def execute(args: argparse.Namespace, stop: dict[str, bool]) -> int:
         from mic_msgs.msg import SimStatus  # noqa: PLC0415
 
         latest: dict[str, Any] = {}
+        # Transient local, as sim_node offers it: a run over before discovery matched this
+        # subscription is still seen to end (its last status), and only the newest is kept.
+        from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy  # noqa: PLC0415
+
+        status_qos = QoSProfile(
+            depth=1,
+            reliability=ReliabilityPolicy.RELIABLE,
+            durability=DurabilityPolicy.TRANSIENT_LOCAL,
+        )
         node.create_subscription(
-            SimStatus, topics.SIM_STATUS, lambda m: latest.update(status=m), 10
+            SimStatus, topics.SIM_STATUS, lambda m: latest.update(status=m), status_qos
         )
         started = time.monotonic()
         deadline = started + args.start_timeout

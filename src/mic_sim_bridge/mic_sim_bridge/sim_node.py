@@ -16,6 +16,8 @@ slow subscriber such as the recorder gets 100 ms of history to catch up from), v
 durability. (A depth of 1000 on what the bridge publishes cost 11-14 MB of resident memory in
 each of sim_node and mic_record, and real time went 3.5-5.1 -> 8.7-11.1 % late ticks in 60 s
 runs.) /clock is reliable too, which rclpy's best-effort /clock subscription accepts.
+/sim/status is transient local with a depth of 10: a subscriber that joins late (mic_run's,
+after a short run) gets the last statuses.
 
 Modes:
   lockstep  After publishing tick k's sensors the bridge waits for the commands that answer
@@ -51,7 +53,7 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.subscription import Subscription
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -77,6 +79,11 @@ from mic_sim_bridge.sensors import SensorNoise
 from mic_sim_bridge.timing import DurationHistogram, TickTiming
 
 QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
+# /sim/status also keeps its last samples for a subscriber that joins late (transient local):
+# mic_run's subscription can match only after a short run is over, and must still see it end.
+STATUS_QOS = QoSProfile(
+    depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
+)
 REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
 START_PATIENCE_S = 5.0  # start_after_subscriber: warn once after waiting this long
 # wait:=poll: how often the executor is spun for what is not a command (status, parameters).
@@ -236,7 +243,7 @@ class SimNode(Node):
         ]
         self.pub_odom = self.create_publisher(Odometry, topics.OBJECT_ODOM, QOS)
         self.pub_contact = self.create_publisher(WrenchStamped, topics.CONTACT_WRENCH, QOS)
-        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, QOS)
+        self.pub_status = self.create_publisher(SimStatus, topics.SIM_STATUS, STATUS_QOS)
         # The command subscriptions, which wait:=poll takes from directly (see take_commands).
         self._command_subscriptions: list[Subscription] = [
             self.create_subscription(

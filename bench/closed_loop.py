@@ -68,9 +68,10 @@ def plant_floor(scenario_name: str, ticks: int) -> float:
 
 def sim_with_echo(scenario_name: str, ticks: int, domain: int) -> float:
     """Ticks per second of sim_node in lockstep with the echo peer, a controller that costs
-    nothing, as mic_run runs the bridge and mic_node (sim_node polling on a core of its own, the
-    peer on the other, /clock every 10 ticks) but with no recorder: what the bridge and DDS
-    leave of a 1 kHz loop's budget for the controller and the recorder."""
+    nothing: each on a core of its own (as mic_node is under mic_run), /clock every 10 ticks, no
+    recorder, and the bridge polling (with no recorder to leave its core to, its fastest way to
+    wait): what the bridge and DDS leave of a 1 kHz loop's budget for the controller and the
+    recorder."""
     from mic_controller import topics  # noqa: PLC0415
     from mic_controller.scenario import load_scenario  # noqa: PLC0415
 
@@ -103,7 +104,7 @@ def sim_with_echo(scenario_name: str, ticks: int, domain: int) -> float:
                 [sys.executable, str(HERE / "_loop_peers.py"), "echo", names], env=env
             )
             cpus = sorted(os.sched_getaffinity(0))
-            if len(cpus) >= 2:  # mic_run's simulator-apart placement
+            if len(cpus) >= 2:  # a core each
                 os.sched_setaffinity(sim.pid, {cpus[0]})
                 os.sched_setaffinity(echo.pid, set(cpus[1:]))
             try:

@@ -640,7 +640,7 @@ class MicNode(Node):
         now = time.monotonic()
         for held, value in zip(bundle.held, parts, strict=True):
             held.stamp_ns, held.received_wall, held.value = stamp, now, value
-        if self.tick_source == "sensors" or self._last_tick_ns < 0:  # see _first_on_sensors
+        if self._first_on_sensors():
             self._maybe_tick()
         return True
 

@@ -227,8 +227,8 @@ class Progress:
                 end="",
                 flush=True,
             )
-        elif int(10 * fraction + 1e-9) > self._last_decile:  # 1.2 / 3.0 is 0.3999...
-            self._last_decile = int(10 * fraction + 1e-9)
+        elif (decile := int(10 * fraction + 1e-9)) > self._last_decile:  # 1.2 / 3 is 0.3999...
+            self._last_decile = decile
             print(
                 f"  {100 * fraction:3.0f} %  {sim_time:6.2f} / {self.duration:.2f} s sim{speed}",
                 flush=True,
@@ -283,8 +283,8 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
         "simulator-apart with the bridge polling, at a middling hour of the VM dual_arm_box "
         "0.95x vs 0.87x (faster in 10 of 12 pairs), paper_1dof 0.92x vs 0.84x (5 of 6); at a "
         "fast hour the other way round, dual_arm_box 1.09x vs 1.17x (slower in 5 of 6); real "
-        "time, simulator-apart: "
-        "4.4-7.6 %% vs 17.7-21.3 %% late ticks unplaced. none: the kernel places the "
+        "time, simulator-apart: 4.4-7.6 %% vs 17.7-21.3 %% late ticks unplaced. none: the "
+        "kernel places the "
         "processes; pair: sim_node and mic_node share one core, mic_record gets the others "
         "(with --sim-wait sleep; measured slower: 0.59x)",
     )

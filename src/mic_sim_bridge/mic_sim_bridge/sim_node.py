@@ -84,8 +84,10 @@ QOS = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)
 STATUS_QOS = QoSProfile(
     depth=10, reliability=ReliabilityPolicy.RELIABLE, durability=DurabilityPolicy.TRANSIENT_LOCAL
 )
-REPUBLISH_PERIOD_S = 0.5  # lockstep, before the first command: re-send the sensors this often
-START_PATIENCE_S = 5.0  # start_after_subscriber: warn once after waiting this long
+# Before the first command (lockstep; real time with start_after_command): re-send tick 0 this
+# often.
+REPUBLISH_PERIOD_S = 0.5
+START_PATIENCE_S = 5.0  # start_after_subscriber, start_after_command: warn once after this long
 # wait:=poll: how often the executor is spun for what is not a command (status, parameters).
 POLL_SPIN_PERIOD_S = 0.002
 SENT_TICKS = 256  # ticks whose send time is kept, for the sensor-to-command time of late answers
@@ -660,6 +662,17 @@ def wait_for_start_subscriber(node: SimNode, executor: Any, stop: Any) -> None:
         )
 
 
+def resend_tick_when_due(node: SimNode, now: float) -> bool:
+    """Before the first command: publish the tick's sensors and status again once
+    REPUBLISH_PERIOD_S has passed since they last went out (the controller may not have
+    discovered the bridge yet). True if they went out."""
+    if now - node._published_wall <= REPUBLISH_PERIOD_S:
+        return False
+    node.publish_sensors()
+    node.publish_status()
+    return True
+
+
 def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
     """Publish, wait for the answering commands (or the watchdog), step; until the duration ends."""
     wait_for_start_subscriber(node, executor, stop)
@@ -676,9 +689,7 @@ def run_lockstep(node: SimNode, executor: Any, stop: Any) -> None:
             if not node._stamped_seen and node.commands.all_received_since(sent):
                 break
             now = time.monotonic()
-            if not started and now - node._published_wall > REPUBLISH_PERIOD_S:
-                node.publish_sensors()  # the controller may not have discovered us yet
-                node.publish_status()
+            if not started and resend_tick_when_due(node, now):
                 sent = min(sent, node._published_wall)
             # Commands overdue: the watchdog takes over; while it holds, step at the control rate.
             patience = node.period_ns * 1e-9 if node.watchdog.active else node.watchdog.timeout_s
@@ -727,9 +738,7 @@ def wait_for_first_command(node: SimNode, executor: Any, stop: Any) -> None:
     while not stop.requested and rclpy.utilities.ok() and node.commands_seen == 0:
         node.wait_once(executor, 0.005)
         now = time.monotonic()
-        if now - node._published_wall > REPUBLISH_PERIOD_S:
-            node.publish_sensors()
-            node.publish_status()
+        resend_tick_when_due(node, now)
         if not warned and now - waiting_since > START_PATIENCE_S:
             warned = True
             node.get_logger().warning(

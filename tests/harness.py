@@ -79,14 +79,7 @@ class Proc:
 
     def wait_for_output(self, text: str, timeout: float) -> bool:
         """Wait until ``text`` appears in stdout or stderr, or the process exits."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if text in self.output():
-                return True
-            if self.popen.poll() is not None:
-                return text in self.output()
-            time.sleep(0.05)
-        return False
+        return self.wait_for_match(re.escape(text), timeout)
 
     def wait_for_match(self, pattern: str, timeout: float) -> bool:
         """Wait until the regular expression ``pattern`` (``^`` and ``$`` at each line) matches

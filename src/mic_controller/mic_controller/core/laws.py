@@ -23,6 +23,11 @@ and they differ only in the motion part Q_m(i) of Q(i) = Q_m(i) + Q_f(i) (Eq. 3b
 
 Joint efforts are tau(i) = J(i)^T Q(i) (plus the null-space posture torque of redundant arms),
 clipped to the arm's effort limits.
+
+This module holds the controller and its numpy reference tick, the equations as written
+above. The types it takes and returns are in :mod:`.controller_types` (re-exported here);
+the compiled tick, which computes the same arithmetic wherever it can decide, is
+:mod:`.tick_kernel`, its argument checks and packing :mod:`.kernel_adapter`.
 """
 
 from __future__ import annotations
@@ -30,13 +35,21 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
-from enum import StrEnum
 
 import numpy as np
-from numpy.typing import ArrayLike
 
 from mic_controller.core.arm_model import ArmModel, ArmTerms
-from mic_controller.core.estimator import ContactEstimator, EstimatorMode, ObjectSample
+from mic_controller.core.controller_types import (
+    ArmState,
+    ControllerInput,
+    ControlOutput,
+    Diagnostics,
+    Grasp,
+    Law,
+    ObjectState,
+    SqueezeSetpoint,
+)
+from mic_controller.core.estimator import ContactEstimator, ObjectSample
 from mic_controller.core.grasp import (
     ORTHONORMAL_TOLERANCE,
     BodyFrameDistribution,
@@ -47,154 +60,29 @@ from mic_controller.core.grasp import (
     weighted_pseudoinverse,
 )
 from mic_controller.core.impedance import ImpedanceGains
+from mic_controller.core.kernel_adapter import KERNEL_AVAILABLE, CompiledTick, compile_kernel
 from mic_controller.core.object_dynamics import RigidObject
 from mic_controller.core.saturation import Saturation
 from mic_controller.core.spatial import pose_error
-from mic_controller.core.trajectory import (
-    RigidMotion,
-    grasp_point_acceleration,
-    grasp_point_motion,
-)
-from mic_controller.core.validation import (
-    BoolArray,
-    FloatArray,
-    all_finite,
-    as_finite_array,
-    parse_choice,
-)
+from mic_controller.core.trajectory import grasp_point_acceleration, grasp_point_motion
+from mic_controller.core.validation import BoolArray, FloatArray, all_finite, as_finite_array
 
-try:  # the compiled tick (numba); without it every tick takes the numpy code below
-    from mic_controller.core import tick_kernel
-except ImportError:  # pragma: no cover - numba is in requirements.lock
-    tick_kernel = None  # type: ignore[assignment]
+# The tick's types are controller_types'; importers take them from here.
+__all__ = [
+    "ArmState",
+    "ControlOutput",
+    "ControllerInput",
+    "CooperativeController",
+    "Diagnostics",
+    "Grasp",
+    "Law",
+    "NonFiniteEffortError",
+    "ObjectState",
+    "SqueezeSetpoint",
+]
 
 _FLOAT64 = np.dtype(np.float64)
-# Enum members looked up once (an enum member's attribute lookup costs ~70 ns every tick).
-_EXACT, _FD1, _FD2, _FD3 = (
-    EstimatorMode.EXACT,
-    EstimatorMode.FD1,
-    EstimatorMode.FD2,
-    EstimatorMode.FD3,
-)
-_DESIRED = EstimatorMode.DESIRED
 _EYE3 = np.eye(3)
-_EMPTY = np.zeros(0)
-_ZEROS6 = np.zeros(6)
-
-
-class Law(StrEnum):
-    MIC = "mic"
-    OIC = "oic"
-    IMPEDANCE = "impedance"
-
-    @classmethod
-    def parse(cls, name: str) -> Law:
-        return parse_choice(cls, "law", name)
-
-
-@dataclass(frozen=True)
-class Grasp:
-    """Where an end-effector holds the object, in the object's body frame.
-
-    r_com_to_grasp_body [m]: the grasp point from the centre of mass; rotation_object_to_grasp:
-    the end-effector frame's orientation relative to the object frame when grasped.
-    """
-
-    r_com_to_grasp_body: FloatArray
-    rotation_object_to_grasp: FloatArray
-
-    @classmethod
-    def create(
-        cls, r_com_to_grasp_body: ArrayLike, rotation_object_to_grasp: ArrayLike | None = None
-    ) -> Grasp:
-        r = as_finite_array("r_com_to_grasp_body", r_com_to_grasp_body, (3,))
-        R = (
-            np.eye(3)
-            if rotation_object_to_grasp is None
-            else as_finite_array("rotation_object_to_grasp", rotation_object_to_grasp, (3, 3))
-        )
-        return cls(r, R)
-
-
-@dataclass(frozen=True)
-class SqueezeSetpoint:
-    """Internal force setpoint: squeeze force [N] (> 0 compresses) between grasp pairs (Eq. 11)."""
-
-    pairs: tuple[tuple[int, int], ...] = ()
-    forces: tuple[float, ...] = ()
-
-
-@dataclass(frozen=True)
-class ObjectState:
-    """Measured object: centre-of-mass position [m], rotation (world from body), twist (6)."""
-
-    position: FloatArray
-    rotation: FloatArray
-    twist: FloatArray
-
-
-@dataclass(frozen=True)
-class ArmState:
-    """Measured arm: joints (command order) and the wrist sensor's wrench.
-
-    ``wrench_on_object`` [N, N m]: the wrench this end-effector applies on the object, at its
-    grasp point, world frame.
-    """
-
-    q: FloatArray
-    qdot: FloatArray
-    wrench_on_object: FloatArray
-
-
-@dataclass(frozen=True)
-class ControllerInput:
-    """One tick's measurements and references. ``t`` [s] is the sensor time."""
-
-    t: float
-    object: ObjectState
-    arms: Sequence[ArmState]
-    desired: RigidMotion
-    contact_wrench_exact: FloatArray | None = None
-
-
-@dataclass
-class Diagnostics:
-    """What a tick computed, for /mic/state. Arrays per arm are stacked along axis 0."""
-
-    object_error: FloatArray
-    object_error_rate: FloatArray
-    object_accel_commanded: FloatArray
-    contact_wrench_estimated: FloatArray
-    object_wrench_required: FloatArray
-    ee_wrench_required: FloatArray
-    ee_wrench_internal: FloatArray
-    ee_error: FloatArray
-    ee_error_rate: FloatArray
-    jacobian_damping: FloatArray
-    grasp_condition_number: float
-    grasp_regularization: float
-
-    @property
-    def grasp_regularized(self) -> bool:
-        return self.grasp_regularization > 0.0
-
-    @property
-    def jacobian_damped(self) -> bool:
-        return any(damping > 0.0 for damping in self.jacobian_damping.tolist())
-
-
-@dataclass
-class ControlOutput:
-    """Joint efforts per arm (after saturation), what the law asked for, and which joints clipped."""
-
-    efforts: list[FloatArray]
-    efforts_unsaturated: list[FloatArray]
-    saturated: list[BoolArray]
-    diagnostics: Diagnostics
-
-    @property
-    def any_saturated(self) -> bool:
-        return any(bool(s.any()) for s in self.saturated)
 
 
 class NonFiniteEffortError(ValueError):
@@ -202,8 +90,12 @@ class NonFiniteEffortError(ValueError):
 
 
 @dataclass
-class CooperativeController:
-    """n arms, one rigid object, one law. Call :meth:`step` once per control tick."""
+class CooperativeController(CompiledTick):
+    """n arms, one rigid object, one law. Call :meth:`step` once per control tick.
+
+    A tick is computed by the compiled kernel where it applies (CompiledTick._compiled_step,
+    core.kernel_adapter), else by the numpy reference (:meth:`_reference_step`).
+    """
 
     arms: Sequence[ArmModel]
     obj: RigidObject
@@ -235,13 +127,6 @@ class CooperativeController:
     _saturation: list[Saturation] = field(
         default_factory=list, init=False, repr=False, compare=False
     )
-    _layout: tick_kernel.Layout | None = field(default=None, init=False, repr=False, compare=False)
-    # The kernel's packed constants (_kernel_constants) and the objects they were packed from.
-    _constants_key: tuple[object, ...] = field(default=(), init=False, repr=False, compare=False)
-    # None when they are not what the kernel's entry point reads (see _kernel_constants).
-    _constants: tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None = field(
-        default=None, init=False, repr=False, compare=False
-    )
 
     def __post_init__(self) -> None:
         if len(self.arms) != len(self.grasps) or not self.arms:
@@ -251,8 +136,8 @@ class CooperativeController:
         if len(self.squeeze.pairs) != len(self.squeeze.forces):
             raise ValueError("squeeze: one force per pair")
         self.law = Law.parse(self.law.value if isinstance(self.law, Law) else self.law)
-        if self.compiled and tick_kernel is not None:
-            tick_kernel.compile_for(len(self.arms))  # now, not at the first tick
+        if self.compiled:
+            compile_kernel(len(self.arms))  # now, not at the first tick
 
     def reset(self) -> None:
         self.estimator.reset()
@@ -311,7 +196,7 @@ class CooperativeController:
         """
         if len(inp.arms) != len(self.arms):
             raise ValueError(f"arms: expected {len(self.arms)} arm states, got {len(inp.arms)}")
-        if self.compiled and tick_kernel is not None:
+        if self.compiled and KERNEL_AVAILABLE:
             output = self._compiled_step(inp)
             if output is not None:
                 return output
@@ -442,236 +327,6 @@ class CooperativeController:
         )
         return ControlOutput(efforts, raw, clipped, diagnostics)
 
-    def _kernel_constants(
-        self, body: BodyFrameDistribution
-    ) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray] | None:
-        """The kernel's object model, grasp distribution, squeeze and impedances
-        (tick_kernel.pack_constants), packed again when the object, the body-frame
-        distribution, the squeeze or either gains are other objects than at the last tick
-        (none is edited in place: a change replaces it). None if they are not float64 arrays
-        of the dimensions the kernel's entry point reads them as (gains built without
-        ImpedanceGains.from_values may hold anything): the reference decides."""
-        assert tick_kernel is not None
-        og, eg, obj = self.object_gains, self.ee_gains, self.obj
-        squeeze_body = self._squeeze_body(body) if self.squeeze.pairs else _EMPTY
-        key = self._constants_key
-        if not (
-            key
-            and key[0] is obj
-            and key[1] is body
-            and key[2] is og
-            and key[3] is eg
-            and key[4] is squeeze_body
-        ):
-            distribution = body.body
-            try:
-                object_model, packed, impedances = tick_kernel.pack_constants(
-                    obj.gravity_world,
-                    obj.inertia_body,
-                    body.r_body,
-                    distribution.G,
-                    distribution.G_pinv,
-                    distribution.null_projector,
-                    [og.m_des_inv, og.k_d, og.k_p, eg.m_des_inv, eg.k_d, eg.k_p],
-                )
-            except (TypeError, ValueError):  # gains of other shapes: the reference names them
-                self._constants = None
-            else:
-                constants = (object_model, packed, squeeze_body, impedances)
-                dims = (object_model.ndim, packed.ndim, squeeze_body.ndim, impedances.ndim)
-                typed = dims == (2, 2, 1, 3) and all(
-                    type(c) is np.ndarray and c.dtype is _FLOAT64 for c in constants
-                )
-                self._constants = constants if typed else None
-            self._constants_key = (obj, body, og, eg, squeeze_body)
-        return self._constants
-
-    def _compiled_step(self, inp: ControllerInput) -> ControlOutput | None:  # noqa: PLR0911
-        """step() through core.tick_kernel, or None where the kernel does not apply or cannot
-        decide (see its module docstring): then nothing has changed and the reference runs.
-
-        The kernel checks every shape and value it takes; what is checked here is what the
-        estimator reads before the kernel runs, what the kernel does not cover, and the dtype
-        and number of dimensions of every array the kernel's entry point reads that the
-        controller did not make (Pinocchio's are float64 of fixed dimensions)."""
-        assert tick_kernel is not None
-        estimator, obj = self.estimator, self.obj
-        exact = inp.contact_wrench_exact
-        o, des, t = inp.object, inp.desired, inp.t
-        # Each read once: what is checked is what the estimator and the kernel get.
-        position, rotation, twist = o.position, o.rotation, o.twist
-        des_position, des_rotation = des.position, des.rotation
-        des_twist, des_accel = des.twist, des.accel
-        mode = estimator.mode
-        if mode is _EXACT:
-            if exact is None:
-                return None  # the reference names the missing exact contact wrench
-        elif (
-            estimator.filtered
-            or estimator.object is not obj
-            or not _sample_arrays(mode, position, rotation, twist, des_accel)
-        ):
-            return None
-        if not ((type(t) is float or type(t) is np.float64) and math.isfinite(t)):
-            return None
-        # The kernel's entry point reads every array as native float64 of its signature's
-        # dimensions, unchecked (tick_kernel.compile_for): the caller's arrays, checked.
-        F = _FLOAT64
-        try:
-            if not (
-                position.dtype is F
-                and position.ndim == 1
-                and rotation.dtype is F
-                and rotation.ndim == 2
-                and twist.dtype is F
-                and twist.ndim == 1
-                and des_position.dtype is F
-                and des_position.ndim == 1
-                and des_rotation.dtype is F
-                and des_rotation.ndim == 2
-                and des_twist.dtype is F
-                and des_twist.ndim == 1
-                and des_accel.dtype is F
-                and des_accel.ndim == 1
-                and (exact is None or (exact.dtype is F and exact.ndim == 1))
-            ):
-                return None
-        except AttributeError:  # not an array: the reference names it
-            return None
-        body = self._body
-        if not (body is not None and self.weight is None and self._body_unweighted):
-            body = self._body_frame()  # else the kernel compares the grasps (GRASP_CHANGED)
-            if body is None:
-                return None
-        arms, states, grasps = self.arms, inp.arms, self.grasps
-        nvs = [a.nv for a in arms]
-        layout = self._layout
-        if layout is None or layout.nvs != nvs:  # the arms were replaced
-            layout = self._layout = tick_kernel.Layout(nvs)
-        n = layout.n
-
-        # The kernel's per-arm arguments (tick_kernel.PER_ARM), a row per arm; the live
-        # attributes and arrays, every tick (they may be replaced or edited at any time, as
-        # for the reference).
-        rows = []
-        for arm, state, grasp in zip(arms, states, grasps, strict=True):
-            q, qdot = state.q, state.qdot
-            wrench, r = state.wrench_on_object, grasp.r_com_to_grasp_body
-            R_grasp = grasp.rotation_object_to_grasp
-            if not (type(q) is np.ndarray and type(qdot) is np.ndarray):
-                return None
-            if q.shape != arm._shape or qdot.shape != arm._shape:
-                return None  # Pinocchio would refuse them: the reference names the arm
-            try:
-                if not (
-                    q.dtype is F
-                    and qdot.dtype is F
-                    and wrench.dtype is F
-                    and wrench.ndim == 1
-                    and type(r) is np.ndarray  # as _body_frame takes it
-                    and r.dtype is F
-                    and r.ndim == 1
-                    and R_grasp.dtype is F
-                    and R_grasp.ndim == 2
-                ):
-                    return None
-            except AttributeError:
-                return None
-            pose, jdot, J, H_inv, h = arm.pinocchio_terms(q, qdot)
-            rows.append(
-                (
-                    wrench,
-                    r,
-                    R_grasp,
-                    q,
-                    qdot,
-                    pose,
-                    jdot,
-                    J,
-                    H_inv,
-                    h,
-                    arm._constants,  # rest_q, effort_limits, posture gains: see kernel_constants
-                )
-            )
-        constants = self._kernel_constants(body)
-        if constants is None:
-            return None
-        out = np.empty(layout.size)
-        clipped = np.empty(layout.nv_total, dtype=bool)
-
-        snapshot = estimator.state()
-        sample = ObjectSample(t, position, rotation, twist)
-        dt = 1.0
-        if mode is _FD1:  # Eq. 20's difference in the kernel (no previous sample: zero)
-            previous = estimator.begin_difference(sample)
-            if previous is None:
-                contact, accel = tick_kernel.CONTACT_EQ21, _ZEROS6
-            else:
-                contact, accel, dt = tick_kernel.CONTACT_EQ21_FD1, previous.twist, t - previous.t
-        else:
-            estimate = estimator.begin(sample, des_accel, self._accel_commanded_last)
-            contact = tick_kernel.CONTACT_GIVEN if estimate is None else tick_kernel.CONTACT_EQ21
-            accel = _ZEROS6 if estimate is None else estimate
-        distribution = body.body
-        try:
-            if not (accel.dtype is F and accel.ndim == 1):  # the estimator's history
-                raise TypeError
-            status = layout.kernel(
-                out,
-                clipped,
-                _LAW_CODES[self.law],
-                contact,
-                position,
-                rotation,
-                twist,
-                des_position,
-                des_rotation,
-                des_twist,
-                des_accel,
-                _ZEROS6 if exact is None else exact,
-                accel,
-                dt,
-                float(obj.mass),
-                *constants,
-                *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
-            )
-        except (AttributeError, TypeError):  # an argument of a type the kernel does not take
-            status = tick_kernel.NOT_TYPED
-        if status != tick_kernel.OK:
-            estimator.restore(snapshot)
-            if status == tick_kernel.GRASP_CHANGED:
-                solved = self._body_frame()
-                if solved is not None and solved is not body:
-                    return self._compiled_step(inp)  # with the distribution solved again
-            return None
-        # Views of the buffer, laid out as tick_kernel.Layout says (slices: iterating a
-        # reshaped array costs twice as much).
-        a_obj = out[12:18]
-        self._accel_commanded_last = a_obj
-        if mode is _FD1:
-            estimator.last_acceleration = out[tick_kernel.ACCEL_ESTIMATE : tick_kernel.OBJECT]
-        arm_rows = out[tick_kernel.OBJECT : layout.efforts_at].reshape(4, n, 6)
-        diagnostics = Diagnostics(
-            out[0:6],
-            out[6:12],
-            a_obj,
-            out[18:24],
-            out[24:30],
-            arm_rows[0],
-            arm_rows[1],
-            arm_rows[2],
-            arm_rows[3],
-            np.zeros(n),
-            distribution.condition_number,
-            distribution.regularization,
-        )
-        efforts, raw, saturated = [], [], []
-        for effort_at, raw_at, joints_at in layout.arms:  # cheaper than three comprehensions
-            efforts.append(out[effort_at])
-            raw.append(out[raw_at])
-            saturated.append(clipped[joints_at])
-        return ControlOutput(efforts, raw, saturated, diagnostics)
-
     @staticmethod
     def _task_wrench(arm: ArmModel, terms: ArmTerms, accel_world: FloatArray) -> FloatArray:
         """Q_m = H~ x~_cmd'' + C~ in the arm's task axes, as a full 6-vector (zeros elsewhere)."""
@@ -681,42 +336,6 @@ class CooperativeController:
         Q = np.zeros(6)
         Q[arm.task_axes] = terms.task_inertia @ accel_world[arm.task_axes] + terms.task_bias
         return Q
-
-
-_LAW_CODES = (
-    {}
-    if tick_kernel is None
-    else {
-        Law.MIC: tick_kernel.LAW_MIC,
-        Law.OIC: tick_kernel.LAW_OIC,
-        Law.IMPEDANCE: tick_kernel.LAW_IMPEDANCE,
-    }
-)
-
-
-def _sample_arrays(
-    mode: EstimatorMode,
-    position: object,
-    rotation: object,
-    twist: object,
-    des_accel: object,
-) -> bool:
-    """The arrays the contact estimator in ``mode`` reads before the compiled tick are
-    float64 numpy arrays of the right shapes (their values the kernel checks). In mode fd1 it
-    reads none: the kernel takes the difference (the twist's dtype and dimensions are checked
-    with the kernel's other arguments)."""
-    if mode is _FD3:
-        return _is_float64(twist, (6,))
-    if mode is _DESIRED:
-        return _is_float64(des_accel, (6,))
-    if mode is _FD2:
-        return _is_float64(position, (3,)) and _is_float64(rotation, (3, 3))
-    return True
-
-
-def _is_float64(x: object, shape: tuple[int, ...]) -> bool:
-    """``x`` is a float64 numpy array of ``shape``."""
-    return type(x) is np.ndarray and x.dtype is _FLOAT64 and x.shape == shape
 
 
 def _checked_object(state: ObjectState) -> tuple[FloatArray, FloatArray, FloatArray, bool]:

@@ -24,7 +24,7 @@ kernel says it cannot decide (its status):
   solved for (the reference solves it again).
 
 What the kernel covers, the controller checks before calling it (see
-``CooperativeController._compiled_step``): the grasp distribution solved once in the body
+``kernel_adapter.CompiledTick._compiled_step``): the grasp distribution solved once in the body
 frame, an estimator without a low-pass filter that models the controller's own object (or
 ``exact``), float64 arrays of the right shapes. tests/core/test_tick_kernel.py holds the
 kernel to the reference on every law, estimator mode, squeeze, task-axis subset, tool
@@ -43,6 +43,13 @@ from collections.abc import Callable
 import numpy as np
 from numba import njit, types
 from numba.core.typing import Signature
+
+# The reference's thresholds, which the kernel applies as they are: damped_inverse damps
+# below SINGULAR_RATIO; the body-frame distribution takes a rotation R with max |R R^T - 1|
+# within ORTHONORMAL_TOLERANCE. Numba compiles them in as constants and its cache does not
+# see a change to another file: compile_for checks them (see _frozen_constants).
+from mic_controller.core.arm_model import SINGULAR_RATIO
+from mic_controller.core.grasp import ORTHONORMAL_TOLERANCE
 
 OK = 0
 NONFINITE_INPUT = 1
@@ -80,17 +87,18 @@ CONTACT_GIVEN = 0
 CONTACT_EQ21 = 1
 CONTACT_EQ21_FD1 = 2
 
-# damped_inverse's threshold (arm_model.SINGULAR_RATIO): below it the reference damps.
-SINGULAR_RATIO = 1e-3
-# grasp.ORTHONORMAL_TOLERANCE: max |R R^T - 1| of a rotation the body-frame distribution takes.
-ORTHONORMAL_TOLERANCE = 1e-12
 # SO(3) log: beyond this angle [rad] the reference (pin.log3) decides.
 HALF_TURN_MARGIN = 0.02
 
 
-# The float buffer's object level: e, e', a_obj, F_c_hat, w_req, x_hat'', 6 entries each (see
-# Layout).
-ACCEL_ESTIMATE = 30
+# The float buffer's object level, 6 entries each (see Layout): e, e', a_obj, F_c_hat, w_req,
+# and the acceleration estimate x_hat''; the arms' rows from OBJECT.
+OBJECT_ERROR = slice(0, 6)
+OBJECT_ERROR_RATE = slice(6, 12)
+ACCEL_COMMANDED = slice(12, 18)
+CONTACT_WRENCH = slice(18, 24)
+OBJECT_WRENCH = slice(24, 30)
+ACCEL_ESTIMATE = slice(30, 36)
 OBJECT = 36
 
 
@@ -590,7 +598,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         F_o[i] = mass * object_model[0, i]
 
     # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b).
-    accel, F_c = out[ACCEL_ESTIMATE:OBJECT], out[18:24]
+    accel, F_c = out[ACCEL_ESTIMATE], out[CONTACT_WRENCH]
     if contact_mode == CONTACT_GIVEN:
         accel[:] = 0.0
         F_c[:] = contact_given
@@ -612,7 +620,8 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
             F_c[k] += F_w[k] - F_o[k] - net[k]
 
     # Object level (Eq. 5, 10-12), into out (see Layout).
-    e, e_rate, a_obj, w_req = out[0:6], out[6:12], out[12:18], out[24:30]
+    e, e_rate = out[OBJECT_ERROR], out[OBJECT_ERROR_RATE]
+    a_obj, w_req = out[ACCEL_COMMANDED], out[OBJECT_WRENCH]
     for k in range(3):
         e[k] = des_position[k] - position[k]
     if not _log3_of_product(des_rotation, R, e, 3):
@@ -820,6 +829,13 @@ def signature(n_arms: int) -> Signature:
 _compiled: dict[int, Callable[..., int]] = {}
 
 
+@njit(cache=True)
+def _frozen_constants() -> tuple[float, float]:
+    """The thresholds this module imports, as numba compiled them in: cached with the tick,
+    and like it not compiled again when only arm_model.py or grasp.py changes."""
+    return SINGULAR_RATIO, ORTHONORMAL_TOLERANCE
+
+
 def compile_for(n_arms: int) -> Callable[..., int]:
     """Compile :func:`tick` for ``n_arms`` arms, or load it from numba's cache (seconds the
     first time on a machine, then about 0.1 s): done when a controller is built, so that no
@@ -833,9 +849,20 @@ def compile_for(n_arms: int) -> Callable[..., int]:
     but reads any other array as the signature says -- an int64 or big-endian array as
     float64, and one of more dimensions past the end of its own descriptor. The caller
     checks that every array it did not make is native float64 with the signature's number
-    of dimensions (shapes and values the kernel checks)."""
+    of dimensions (shapes and values the kernel checks).
+
+    Raises RuntimeError if numba's cache holds the kernel compiled with other thresholds
+    than the ones it imports (numba's cache sees changes to this file only)."""
     entry = _compiled.get(n_arms)
     if entry is None:
+        if _frozen_constants() != (SINGULAR_RATIO, ORTHONORMAL_TOLERANCE):
+            raise RuntimeError(
+                "numba's cache of core/tick_kernel.py holds thresholds "
+                f"{_frozen_constants()} other than arm_model.SINGULAR_RATIO and "
+                f"grasp.ORTHONORMAL_TOLERANCE {(SINGULAR_RATIO, ORTHONORMAL_TOLERANCE)}: "
+                "delete its files (tick_kernel.*.nbi, .nbc: in core/__pycache__, or under "
+                "NUMBA_CACHE_DIR if set)"
+            )
         sig = signature(n_arms)
         tick.disable_compile(False)
         try:

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from mic_controller.analysis.summary import RunResult
+from mic_controller.analysis.accumulators import RunResult
 
 _FONT = 10
 

@@ -19,10 +19,8 @@ What is read from where:
 
 from __future__ import annotations
 
-import math
 import re
 from collections.abc import Callable
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -30,11 +28,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from mic_controller import topics
+from mic_controller.analysis.accumulators import AnalysisOptions, RunAccumulators, RunResult
 from mic_controller.analysis.cdr import CdrDecoder, CdrError
-from mic_controller.analysis.mcap_reader import DEFAULT_BATCH, ChannelBatch, McapRun, SchemaInfo
+from mic_controller.analysis.mcap_reader import ChannelBatch, McapRun, SchemaInfo
 from mic_controller.analysis.msgdef import SchemaError
 from mic_controller.analysis.streaming import Column, Signal
-from mic_controller.analysis.summary import RunResult, build_report
+from mic_controller.analysis.summary import build_report
 
 STATUS_EFFORT_SATURATED = 4  # mic_msgs/MicState.STATUS_EFFORT_SATURATED
 _STAMP = ["header.stamp.sec", "header.stamp.nanosec"]
@@ -42,17 +41,6 @@ _XYZ = ("x", "y", "z")
 _FT = re.compile(r"^/([^/]+)/ft_sensor/wrench$")
 _ARM_CMD = re.compile(r"^/([^/]+)/effort_controller/commands$")
 _WALL_CLOCK_STAMPS_S = 1e6  # stamps beyond this are wall-clock time, not sim time
-
-
-@dataclass(frozen=True)
-class AnalysisOptions:
-    """window [s] (None: 7-10 s or the last 30 %); contact when |f_c| > contact_threshold_n
-    [N]; scenario overrides the recorded one; batch_size [messages]."""
-
-    window: tuple[float, float] | None = None
-    contact_threshold_n: float = 0.0
-    scenario: str | None = None
-    batch_size: int = DEFAULT_BATCH
 
 
 def analyze_run(path: str | Path, options: AnalysisOptions | None = None) -> RunResult:
@@ -81,36 +69,13 @@ def _vec_fields(prefix: str) -> list[str]:
 Handler = Callable[[CdrDecoder, ChannelBatch], None]
 
 
-class RunAnalyzer:
+class RunAnalyzer(RunAccumulators):
     """Accumulates one run batch by batch; :meth:`finish` computes the report."""
 
     def __init__(self, options: AnalysisOptions) -> None:
-        self.options = options
+        super().__init__(options)
         self._decoders: dict[int, CdrDecoder] = {}
         self._t0_ns: int | None = None
-        self.problems: dict[str, str] = {}
-        self.counts: dict[str, int] = {}
-        self.signals: dict[str, Signal] = {}
-        self.joint_names: list[str] = []
-        self.arm_names: list[str] = []
-        self.state_joint_names: list[str] = []
-        self.law = ""
-        self.estimator = ""
-        self.status_scenario = ""
-        self.status_last: dict[str, float] = {}
-        self.status_latency: dict[str, float] = {}  # the bridge's own sensor-to-command figures
-        self.sim_jitter_max = math.nan
-        self.js_stamp = Column(np.int64)
-        self.js_log = Column(np.int64)
-        self.cmd_stamp = Column(np.int64)
-        self.cmd_log = Column(np.int64)
-        self.arm_cmd_log: dict[str, Column] = {}
-        self.contact_stamp = Column(np.int64)
-        self.state_stamp = Column(np.int64)
-        self.sat_per_joint: NDArray[np.int64] = np.zeros(0, dtype=np.int64)
-        self.sat_ticks = 0
-        self.status_saturated = 0
-        self.state_ticks = 0
 
     # --- intake ------------------------------------------------------------------------
     def feed(self, run: McapRun, batch: dict[int, ChannelBatch]) -> None:

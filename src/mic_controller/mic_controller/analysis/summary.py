@@ -1,4 +1,4 @@
-"""The report of one analysed run: the accumulators of :class:`.run.RunAnalyzer` -> metrics.
+"""The report of one analysed run: its accumulators (:mod:`.accumulators`) -> metrics.
 
 Keys (all times [s], forces [N], errors [m] / [rad]; ``None`` where the run has no data):
 
@@ -22,36 +22,19 @@ Keys (all times [s], forces [N], errors [m] / [rad]; ``None`` where the run has 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
 from mic_controller import topics
 from mic_controller.analysis import metrics as m
+from mic_controller.analysis.accumulators import RunAccumulators, RunResult
 from mic_controller.analysis.mcap_reader import McapRun
 from mic_controller.analysis.streaming import Signal
 
-if TYPE_CHECKING:
-    from mic_controller.analysis.run import RunAnalyzer
-
 ONE_DOF_SCENARIO = "paper_1dof"
 KEY_TOPICS = (topics.JOINT_STATES, topics.MIC_STATE, topics.CONTACT_WRENCH)
-
-
-@dataclass
-class RunResult:
-    """The report (JSON-ready dict) and the accumulated signals (for the plots)."""
-
-    path: Path
-    report: dict[str, Any]
-    signals: dict[str, Signal]
-    one_dof: bool
-    arm_names: list[str] = field(default_factory=list)
-    joint_names: list[str] = field(default_factory=list)
-    actuated_column: int = 0
 
 
 def _num(x: Any) -> float | None:
@@ -80,14 +63,14 @@ def _norm_last(sig: Signal | None) -> float | None:
     return _num(np.linalg.norm(np.nan_to_num(sig.last)))
 
 
-def _scenario(a: RunAnalyzer, run: McapRun) -> str:
+def _scenario(a: RunAccumulators, run: McapRun) -> str:
     if a.options.scenario:
         return a.options.scenario
     recorded = run.metadata.get("mic_run", {}).get("scenario", "")
     return recorded or a.status_scenario
 
 
-def _time_span(a: RunAnalyzer) -> tuple[float, float]:
+def _time_span(a: RunAccumulators) -> tuple[float, float]:
     """(end of the run [s] of sim time, nominal period [s])."""
     lasts = [s.last_t for s in a.signals.values() if s.last_t is not None]
     stamps = a.js_stamp.values
@@ -98,7 +81,7 @@ def _time_span(a: RunAnalyzer) -> tuple[float, float]:
     return round(end + (period if math.isfinite(period) else 0.0), 9), period
 
 
-def _contact(a: RunAnalyzer, one_dof: bool, window: tuple[float, float]) -> dict[str, Any]:
+def _contact(a: RunAccumulators, one_dof: bool, window: tuple[float, float]) -> dict[str, Any]:
     sig = a.signals.get("contact")
     if sig is None or sig.empty:
         return {}
@@ -120,7 +103,7 @@ def _contact(a: RunAnalyzer, one_dof: bool, window: tuple[float, float]) -> dict
     }
 
 
-def _tracking(a: RunAnalyzer) -> dict[str, Any]:
+def _tracking(a: RunAccumulators) -> dict[str, Any]:
     pos = a.signals.get("obj_pos_err")
     ori = a.signals.get("obj_ori_err")
     out: dict[str, Any] = {
@@ -145,7 +128,7 @@ def _tracking(a: RunAnalyzer) -> dict[str, Any]:
     return out
 
 
-def _internal(a: RunAnalyzer) -> dict[str, Any]:
+def _internal(a: RunAccumulators) -> dict[str, Any]:
     sig = a.signals.get("internal")
     if sig is None or sig.empty:
         return {"rms_n": None, "max_n": None, "per_arm": {}}
@@ -160,7 +143,7 @@ def _internal(a: RunAnalyzer) -> dict[str, Any]:
     }
 
 
-def _estimator(a: RunAnalyzer, window: tuple[float, float]) -> dict[str, Any]:
+def _estimator(a: RunAccumulators, window: tuple[float, float]) -> dict[str, Any]:
     est, truth = a.signals.get("estimate"), a.signals.get("contact")
     out: dict[str, Any] = {
         "samples": 0,
@@ -185,7 +168,7 @@ def _estimator(a: RunAnalyzer, window: tuple[float, float]) -> dict[str, Any]:
     return out
 
 
-def _saturation(a: RunAnalyzer) -> dict[str, Any]:
+def _saturation(a: RunAccumulators) -> dict[str, Any]:
     names = a.state_joint_names or [f"joint {k}" for k in range(len(a.sat_per_joint))]
     return {
         "ticks_saturated": int(a.sat_ticks),
@@ -197,7 +180,7 @@ def _saturation(a: RunAnalyzer) -> dict[str, Any]:
     }
 
 
-def _latency(a: RunAnalyzer) -> tuple[NDArray[np.float64], str | None]:
+def _latency(a: RunAccumulators) -> tuple[NDArray[np.float64], str | None]:
     js_stamp, js_log = a.js_stamp.values, a.js_log.values
     if len(a.cmd_stamp) and len(js_stamp):
         iq, ir = m.match_stamps(js_stamp, a.cmd_stamp.values)
@@ -213,7 +196,7 @@ def _latency(a: RunAnalyzer) -> tuple[NDArray[np.float64], str | None]:
     return np.zeros(0), None
 
 
-def _bridge_latency(a: RunAnalyzer) -> dict[str, float | int | None] | None:
+def _bridge_latency(a: RunAccumulators) -> dict[str, float | int | None] | None:
     """The bridge's own sensor-to-command figures, from its last /sim/status (None if the
     recording has none): count, median, p99, max [s] (no mean: the bridge does not send it)."""
     b = a.status_latency
@@ -228,7 +211,7 @@ def _bridge_latency(a: RunAnalyzer) -> dict[str, float | int | None] | None:
     }
 
 
-def _timing(a: RunAnalyzer) -> dict[str, Any]:
+def _timing(a: RunAccumulators) -> dict[str, Any]:
     latency, source = _latency(a)
     bridge = _bridge_latency(a)
     missed, gaps, period_ns = m.missed_ticks(a.js_stamp.values)
@@ -258,7 +241,7 @@ def _timing(a: RunAnalyzer) -> dict[str, Any]:
     }
 
 
-def build_report(a: RunAnalyzer, run: McapRun) -> RunResult:
+def build_report(a: RunAccumulators, run: McapRun) -> RunResult:
     """Compute every metric of the run accumulated in ``a`` (read from ``run``)."""
     scenario = _scenario(a, run)
     n_joints = len(a.joint_names) or (

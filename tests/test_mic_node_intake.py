@@ -22,6 +22,7 @@ from mic_controller.core.laws import ControlOutput, Diagnostics, ObjectState
 from mic_controller.core.spatial import rotation_from_quaternion, rotation_from_vector
 from mic_controller.core.trajectory import MinimumJerk
 from mic_controller.mic_node import MicNode
+from mic_controller.rules.safe_step import StepResult
 from mic_controller.scenario import load_scenario
 from mic_msgs.msg import MicState
 from mic_sim_bridge.plants import ArmMeasurement, Measurement
@@ -57,19 +58,22 @@ class IntakeNode(MicNode):
             ],
         )
         self.ticks: list[int] = []
-        self.whole = whole
+        self.inputs.take_whole = whole
         self.taken_whole = 0
         self.commands = _CountingPublisher()
         self.pub_cmd = self.commands  # type: ignore[assignment]
+        cycle, store_whole = self.cycle, self.cycle.store_whole
 
-    def _tick(self, stamp: int) -> None:
-        self._last_tick_ns = stamp
-        self.ticks.append(stamp)
+        def tick(stamp: int) -> None:
+            cycle.gate.last_tick_ns = stamp
+            self.ticks.append(stamp)
 
-    def _take_bundle(self, bundle: Any) -> bool:
-        taken = self.whole and super()._take_bundle(bundle)
-        self.taken_whole += taken
-        return taken
+        def counted(*args: Any) -> None:
+            self.taken_whole += 1
+            store_whole(*args)
+
+        cycle.tick = tick  # type: ignore[method-assign]
+        cycle.store_whole = counted  # type: ignore[method-assign]
 
 
 @pytest.fixture(params=["fd1", "exact"])
@@ -149,9 +153,9 @@ def test_the_arms_and_joints_in_another_order_are_taken_each_to_its_own(
     node's own order holds: each value gathered to its own joint and arm."""
     rng = np.random.default_rng(8)
     node, other = nodes
-    other.whole = True
+    other.inputs.take_whole = True
     straight = SensorImages(node.all_joints, node.arm_names)
-    names = [j for joints in node.arm_joints[::-1] for j in joints[::-1]]
+    names = [j for joints in node.config.arm_joints[::-1] for j in joints[::-1]]
     backwards = SensorImages(names, node.arm_names[::-1])
     for k in range(1, 6):
         m = measurement(rng)
@@ -249,10 +253,13 @@ class TickingNode(MicNode):
             ],
         )
         self.desired: list[tuple[int, Any]] = []
+        cycle, tick = self.cycle, self.cycle.tick
 
-    def _tick(self, stamp: int) -> None:
-        super()._tick(stamp)
-        self.desired.append((stamp, self._desired))
+        def noted(stamp: int) -> None:
+            tick(stamp)
+            self.desired.append((stamp, cycle.desired))
+
+        cycle.tick = noted  # type: ignore[method-assign]
 
 
 def test_each_tick_uses_the_desired_motion_at_its_own_stamp(rclpy_context: Context) -> None:
@@ -262,17 +269,19 @@ def test_each_tick_uses_the_desired_motion_at_its_own_stamp(rclpy_context: Conte
     try:
         rng = np.random.default_rng(6)
         images = SensorImages(node.all_joints, node.arm_names)
-        first = node.trajectory
+        first = node.cycle.trajectory
         # In dual_arm_box's motion (from 0.5 s on): a sample missed after 1003, the trajectory
         # replaced at 1006.
         ticks = (1001, 1002, 1003, 1005, 1006, 1007)
         for k in ticks:
             if k == 1006:
-                node.trajectory = MinimumJerk(np.zeros(3), np.ones(3), duration=1.0, t0=0.9)
+                node.cycle.replace_trajectory(
+                    MinimumJerk(np.zeros(3), np.ones(3), duration=1.0, t0=0.9)
+                )
             callback(node)(images.fill(k * PERIOD_NS, measurement(rng)))
         assert [stamp for stamp, _ in node.desired] == [k * PERIOD_NS for k in ticks]
         for stamp, desired in node.desired:
-            trajectory = first if stamp < 1006 * PERIOD_NS else node.trajectory
+            trajectory = first if stamp < 1006 * PERIOD_NS else node.cycle.trajectory
             expected = trajectory.sample(stamp * 1e-9)
             for name in ("position", "rotation", "twist", "accel"):
                 assert getattr(desired, name).tolist() == getattr(expected, name).tolist()
@@ -289,13 +298,13 @@ class StateNode(TickingNode):
         super().__init__(context)
         self.published: list[tuple[Any, Any, float, MicState, dict[str, Any]]] = []
 
-    def _publish(
-        self, stamp: int, efforts: list[np.ndarray], output: Any, status: int, compute_s: float
-    ) -> None:
-        super()._publish(stamp, efforts, output, status, compute_s)
+    def send(self, stamp: int, result: StepResult, compute_s: float) -> None:
+        super().send(stamp, result, compute_s)
         state = deserialize_message(self._state.image.tobytes(), MicState)
         held = {topic: s.value for topic, s in self.latest.items()}
-        self.published.append((np.concatenate(efforts), output, compute_s, state, held))
+        self.published.append(
+            (np.concatenate(result.efforts), result.output, compute_s, state, held)
+        )
 
 
 def vector(v: Any) -> list[float]:
@@ -402,7 +411,7 @@ def test_every_mic_state_field_gets_its_own_value(rclpy_context: Context) -> Non
             grasp_condition_number=float(next(counter)),
             grasp_regularization=float(next(counter)),
         )
-        sizes = [len(j) for j in node.arm_joints]
+        sizes = [len(j) for j in node.config.arm_joints]
         unsaturated = [distinct(k) for k in sizes]
         saturated = [np.arange(k) % 3 == 1 for k in sizes]
         output = ControlOutput([distinct(k) for k in sizes], unsaturated, saturated, d)
@@ -411,8 +420,14 @@ def test_every_mic_state_field_gets_its_own_value(rclpy_context: Context) -> Non
         node.latest[topics.OBJECT_ODOM].value = ObjectState(position, np.eye(3), distinct(6))
         for arm, wrench in zip(node.arm_names, measured, strict=True):
             node.latest[topics.ft_wrench(arm)].value = wrench
-        node._desired = node.trajectory.sample(1.2)
-        node._fill_state(1_234_000_000, effort, output, 0, 0.25)
+        desired = node.cycle.trajectory.sample(1.2)
+
+        def fill(stamp: int, result: StepResult, compute_s: float) -> None:
+            wrenches = [node.latest[topics.ft_wrench(arm)].value for arm in node.arm_names]
+            obj = node.latest[topics.OBJECT_ODOM].value
+            node._state.fill(stamp, 0, effort, result, compute_s, obj, desired, wrenches)
+
+        fill(1_234_000_000, StepResult([], output, 0), 0.25)
         state = deserialize_message(node._state.image.tobytes(), MicState)
 
         assert list(state.effort_commanded) == effort.tolist()
@@ -424,7 +439,7 @@ def test_every_mic_state_field_gets_its_own_value(rclpy_context: Context) -> Non
         assert vector(state.object_pose.position) == position.tolist()
         o = state.object_pose.orientation
         assert [o.x, o.y, o.z, o.w] == [0.0, 0.0, 0.0, 1.0]
-        assert vector(state.object_pose_desired.position) == node._desired.position.tolist()
+        assert vector(state.object_pose_desired.position) == desired.position.tolist()
         o = state.object_pose_desired.orientation
         assert [o.x, o.y, o.z, o.w] == [0.0, 0.0, 0.0, 1.0]
         assert vector(state.object_position_error) + vector(state.object_orientation_error) == (
@@ -446,7 +461,7 @@ def test_every_mic_state_field_gets_its_own_value(rclpy_context: Context) -> Non
             assert vector(state.ee_orientation_error[i]) == d.ee_error[i, 3:].tolist()
 
         # A safe-output tick after it: the law's diagnostics zero, the grasp's numbers kept.
-        node._fill_state(1_235_000_000, effort, None, MicState.STATUS_STALE_SENSORS, 0.5)
+        fill(1_235_000_000, StepResult([], None, MicState.STATUS_STALE_SENSORS), 0.5)
         state = deserialize_message(node._state.image.tobytes(), MicState)
         assert list(state.effort_unsaturated) == effort.tolist() and not any(state.effort_saturated)
         for zeroed in (

@@ -11,10 +11,18 @@ from typing import Any
 
 import rclpy
 import rclpy.utilities
-from rcl_interfaces.msg import FloatingPointRange, ParameterDescriptor
+from rcl_interfaces.msg import (
+    FloatingPointRange,
+    IntegerRange,
+    ParameterDescriptor,
+    ParameterType,
+    SetParametersResult,
+)
 from rclpy.executors import Executor, ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
+from rclpy.parameter import Parameter
 
+from mic_controller.parameters import Param, ParameterError, ParamSpec
 from mic_controller.wire import type_name_of
 
 
@@ -87,6 +95,80 @@ def shutdown(executor: Executor | None, node: Node | None) -> None:
         rclpy.shutdown()
 
 
+_ROS_TYPES = {
+    "string": ParameterType.PARAMETER_STRING,
+    "bool": ParameterType.PARAMETER_BOOL,
+    "integer": ParameterType.PARAMETER_INTEGER,
+    "double": ParameterType.PARAMETER_DOUBLE,
+    "doubles": ParameterType.PARAMETER_DOUBLE_ARRAY,
+}
+_INT64 = (-(2**63), 2**63 - 1)
+
+
+def descriptor_of(param: Param) -> ParameterDescriptor:
+    """The ROS descriptor of ``param``: its type, description, accepted values in words and,
+    for numbers, its range (what ``ros2 param describe`` shows)."""
+    descriptor = ParameterDescriptor(
+        name=param.name,
+        type=_ROS_TYPES[param.kind],
+        description=param.description,
+        additional_constraints=param.constraints(),
+    )
+    low, high = param.minimum, param.maximum
+    if param.kind == "integer" and (low is not None or high is not None):
+        descriptor.integer_range = [
+            IntegerRange(
+                from_value=_INT64[0] if low is None else int(low),
+                to_value=_INT64[1] if high is None else int(high),
+                step=1,
+            )
+        ]
+    elif param.kind in ("double", "doubles") and (low is not None or high is not None):
+        descriptor.floating_point_range = [
+            FloatingPointRange(
+                from_value=-math.inf if low is None else float(low),
+                to_value=math.inf if high is None else float(high),
+                step=0.0,
+            )
+        ]
+    return descriptor
+
+
+def declare_spec(
+    node: Node, spec: ParamSpec, defaults: dict[str, Any] | None = None
+) -> dict[str, Any]:
+    """Declare every parameter of ``spec`` on ``node`` (``defaults`` override the spec's, e.g.
+    with a scenario's values) and return their values, each checked by the spec. A value of
+    the wrong type or out of range raises StartupError naming the parameter in one line,
+    instead of rclpy's traceback."""
+    values = {}
+    for name, default in spec.defaults(defaults or {}).items():
+        param = spec[name]
+        declared = list(default) if param.kind == "doubles" else default
+        try:
+            value = node.declare_parameter(name, declared, descriptor_of(param)).value
+        except Exception as exc:  # rclpy raises several types for a mistyped or out-of-range value
+            raise StartupError(f"{spec.node}: {_declare_failure(node, param, exc)}") from None
+        try:
+            values[name] = param.check(value)
+        except ParameterError as exc:
+            raise StartupError(f"{spec.node}: {exc}") from None
+    return values
+
+
+def _declare_failure(node: Node, param: Param, exc: Exception) -> str:
+    """Why rclpy refused the override of ``param``: the spec's own words when the value has
+    the right type (a range), else rclpy's (a type)."""
+    override = getattr(node, "_parameter_overrides", {}).get(param.name)
+    if override is not None:
+        try:
+            param.check(override.value)
+        except ParameterError as error:
+            if param.kind != "string" or isinstance(override.value, str):
+                return str(error)
+    return f"parameter '{param.name}': {exc}"
+
+
 def declare_checked(
     node: Node, name: str, default: Any, description: str, minimum: float | None = None
 ) -> Any:
@@ -108,6 +190,27 @@ def declare_checked(
     if minimum is not None and (not math.isfinite(value) or value < minimum):
         raise StartupError(f"{who}: parameter '{name}' must be >= {minimum:g}, got {value!r}")
     return value
+
+
+def live_update(
+    spec: ParamSpec, params: list[Parameter]
+) -> tuple[SetParametersResult, dict[str, Any]]:
+    """The check of a ``set`` on a running node: every parameter must be live in ``spec`` and
+    its value pass the spec's check. Returns the result for rclpy (refused with the reason,
+    naming the parameter) and the checked values to apply (empty when refused)."""
+    values = {}
+    for p in params:
+        if p.name == "use_sim_time":
+            continue
+        if p.name not in spec or not spec[p.name].live:
+            return SetParametersResult(
+                successful=False, reason=f"{p.name} cannot be changed while running"
+            ), {}
+        try:
+            values[p.name] = spec[p.name].check(p.value)
+        except ParameterError as exc:
+            return SetParametersResult(successful=False, reason=str(exc)), {}
+    return SetParametersResult(successful=True), values
 
 
 def freeze_startup_objects() -> None:

@@ -1,0 +1,220 @@
+"""mic_node's parameters (one declarative spec) and the configuration they make with the
+scenario file: the controller, the trajectory and the cycle's timing.
+
+The scenario is read first (parameter ``scenario``); its law, estimator, gains and control
+rate are the defaults of the parameters of the same name, which override them.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from mic_controller import factory, topics
+from mic_controller.core.impedance import ImpedanceGains
+from mic_controller.core.laws import CooperativeController
+from mic_controller.core.trajectory import Trajectory
+from mic_controller.parameters import Param, ParameterError, ParamSpec
+from mic_controller.rules.tick_cycle import CycleConfig
+from mic_controller.scenario import ESTIMATORS, LAWS, Scenario
+
+GAIN_NAMES = ("m_des", "k_d", "k_p")
+GAIN_PREFIXES = ("object", "ee")
+
+SCENARIO = Param(
+    "scenario",
+    "string",
+    "",
+    "scenario name (config/scenarios) or YAML path: models, grasps, default gains",
+)
+SPEC = ParamSpec(
+    "mic_node",
+    (
+        SCENARIO,
+        Param("law", "string", "mic", "control law; default: the scenario's", choices=LAWS),
+        Param(
+            "estimator",
+            "string",
+            "exact",
+            "contact-force estimator; default: the scenario's",
+            choices=ESTIMATORS,
+        ),
+        Param(
+            "estimator_filter_hz",
+            "double",
+            0.0,
+            "low-pass cutoff of the estimate [Hz]; 0 = none",
+            minimum=0.0,
+        ),
+        *(
+            Param(
+                f"{prefix}_{name}",
+                "doubles",
+                [0.0] * 6,
+                f"{prefix} impedance {name}, diagonal over (x, y, z, rx, ry, rz); "
+                "default: the scenario's",
+                length=6,
+                live=True,
+            )
+            for prefix in GAIN_PREFIXES
+            for name in GAIN_NAMES
+        ),
+        Param(
+            "tick_source",
+            "string",
+            "sensors",
+            "sensors: a tick per new sensor stamp (lockstep); timer: at control_rate_hz",
+            choices=("sensors", "timer"),
+        ),
+        Param(
+            "control_rate_hz",
+            "double",
+            1000.0,
+            "timer tick rate [Hz]; default: the scenario's control rate",
+            minimum=1.0,
+        ),
+        Param(
+            "sensor_timeout_s",
+            "double",
+            0.05,
+            "oldest sensor sample (sensor time) the law may use [s]; at least one sensor period",
+            minimum=0.0,
+        ),
+        Param(
+            "sensor_timeout_wall_s",
+            "double",
+            0.5,
+            "no /joint_states for this long (wall clock): stop commanding [s]",
+            minimum=0.0,
+        ),
+        Param("publish_per_arm", "bool", True, "also publish /<arm>/effort_controller/commands"),
+        Param(
+            "sensor_input",
+            "string",
+            "topics",
+            "topics: /joint_states, the wrist wrenches and /object/odom, as real hardware "
+            "publishes them; sim_sensors: the simulation bridge's one-message tick "
+            "(/sim/sensors), the same values in one message instead of 3 + n_arms",
+            choices=("topics", "sim_sensors"),
+        ),
+        Param(
+            "wait_for_subscriber",
+            "string",
+            "",
+            "a node name: send no command until that node subscribes to /mic/effort_command "
+            "and /mic/state (mic_run: mic_record, so that the recording holds every command "
+            "from the first)",
+        ),
+    ),
+)
+
+
+def scenario_defaults(scenario: Scenario) -> dict[str, Any]:
+    """The parameters' defaults that come from ``scenario``."""
+    ctl = scenario.controller
+    defaults: dict[str, Any] = {
+        "law": ctl.law,
+        "estimator": ctl.estimator,
+        "estimator_filter_hz": ctl.estimator_filter_hz or 0.0,
+        "control_rate_hz": scenario.physics.control_rate_hz,
+    }
+    for prefix, spec in (("object", ctl.object_gains), ("ee", ctl.ee_gains)):
+        for name in GAIN_NAMES:
+            defaults[f"{prefix}_{name}"] = [float(v) for v in getattr(spec, name)]
+    return defaults
+
+
+def gains(prefix: str, values: dict[str, Any]) -> ImpedanceGains:
+    """The impedance of ``prefix`` (object or ee) from ``values`` of its three parameters;
+    ParameterError naming them when they do not make one."""
+    arrays = {n: np.asarray(values[f"{prefix}_{n}"], dtype=np.float64) for n in GAIN_NAMES}
+    try:
+        return ImpedanceGains.from_values(arrays["m_des"], arrays["k_d"], arrays["k_p"])
+    except ValueError as exc:
+        raise ParameterError(f"parameters '{prefix}_*': {exc}") from None
+
+
+def changed_gains(
+    controller: CooperativeController, values: dict[str, Any]
+) -> dict[str, ImpedanceGains]:
+    """The impedances a live ``set`` of gain parameters (``values``, checked by the spec)
+    makes, by prefix; the gains not set keep the controller's. ParameterError if they do not
+    make an impedance."""
+    new = {}
+    for prefix in GAIN_PREFIXES:
+        changed = {k: v for k, v in values.items() if k.startswith(f"{prefix}_")}
+        if not changed:
+            continue
+        current = controller.object_gains if prefix == "object" else controller.ee_gains
+        merged = {f"{prefix}_{n}": list(np.diag(getattr(current, n))) for n in GAIN_NAMES}
+        merged.update(changed)
+        new[prefix] = gains(prefix, merged)
+    return new
+
+
+@dataclass(frozen=True)
+class NodeConfig:
+    """What mic_node runs, made from its parameters and the scenario."""
+
+    scenario: Scenario
+    law: str
+    estimator: str
+    control_rate_hz: float
+    publish_per_arm: bool
+    sensor_input: str
+    arm_joints: tuple[tuple[str, ...], ...]  # each arm's /joint_states names, command order
+    cycle: CycleConfig
+
+    @property
+    def joints(self) -> list[str]:
+        return [j for arm in self.arm_joints for j in arm]
+
+
+def configure(
+    scenario: Scenario, values: dict[str, Any]
+) -> tuple[NodeConfig, CooperativeController, Trajectory]:
+    """The configuration, controller and trajectory of parameter ``values`` (checked by
+    :data:`SPEC`) on ``scenario``. ParameterError when they do not fit together, ValueError
+    when the controller cannot be built."""
+    period_ns = round(1e9 / scenario.physics.control_rate_hz)
+    timeout_ns = round(1e9 * values["sensor_timeout_s"])
+    if timeout_ns < period_ns:
+        raise ParameterError(
+            f"parameter 'sensor_timeout_s' must be at least one sensor period "
+            f"({period_ns * 1e-9:g} s), got {timeout_ns * 1e-9:g}"
+        )
+    object_gains, ee_gains = gains("object", values), gains("ee", values)
+    if values["estimator_filter_hz"] > 0.0:
+        scenario = replace(
+            scenario,
+            controller=replace(
+                scenario.controller, estimator_filter_hz=float(values["estimator_filter_hz"])
+            ),
+        )
+    law, estimator = values["law"], values["estimator"]
+    controller = factory.controller(scenario, law, estimator, object_gains, ee_gains)
+    arm_joints = tuple(
+        tuple(topics.joint_state_name(a.name, j) for j in a.joints) for a in scenario.arms
+    )
+    config = NodeConfig(
+        scenario=scenario,
+        law=law,
+        estimator=estimator,
+        control_rate_hz=values["control_rate_hz"],
+        publish_per_arm=values["publish_per_arm"],
+        sensor_input=values["sensor_input"],
+        arm_joints=arm_joints,
+        cycle=CycleConfig(
+            arm_names=tuple(a.name for a in scenario.arms),
+            arm_joints=tuple(len(j) for j in arm_joints),
+            needs_contact=estimator == "exact",
+            tick_source=values["tick_source"],
+            sensor_timeout_ns=timeout_ns,
+            sensor_timeout_wall_s=values["sensor_timeout_wall_s"],
+            sensor_period_ns=period_ns,
+            wait_for_subscriber=values["wait_for_subscriber"],
+        ),
+    )
+    return config, controller, factory.trajectory(scenario.trajectory)

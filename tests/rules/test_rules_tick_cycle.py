@@ -1,0 +1,196 @@
+"""When mic_node ticks and what it sends, without DDS: the cycle of mic_controller.rules on a
+real controller, the test playing the simulator (rules_rig). Each test's docstring states the
+rule; the process-level tests keep only the contract over DDS."""
+
+from __future__ import annotations
+
+import numpy as np
+from rules_rig import MS, make_rig
+
+from mic_controller import topics
+from mic_controller.core.trajectory import MinimumJerk
+from mic_controller.rules.safe_step import STATUS_STALE_SENSORS
+from mic_controller.rules.tick_cycle import GATE_PATIENCE_S
+
+ODOM, JOINTS, CONTACT = topics.OBJECT_ODOM, topics.JOINT_STATES, topics.CONTACT_WRENCH
+
+
+def test_a_tick_runs_once_every_input_holds_the_sample_of_its_stamp() -> None:
+    rig = make_rig()
+    rig.feed(1, skip=(ODOM,))
+    assert rig.out.stamps == []  # the odometry of tick 1 is awaited
+    rig.sample(ODOM, 1)
+    assert rig.out.stamps == [1 * MS]
+    ((_, result),) = rig.out.ticks
+    assert result.output is not None and result.status == 0
+    rig.feed(2, joints_last=False)  # /joint_states first: the tick waits for the others
+    assert rig.out.stamps == [1 * MS, 2 * MS]
+    assert rig.cycle.counters.ticks == 2
+
+
+def test_an_input_past_the_sensor_timeout_means_gravity_compensation_named_once() -> None:
+    """The law never runs on a sample older than sensor_timeout_s: the tick waits for a late
+    input only while it is within the timeout, then sends each arm's gravity compensation,
+    and a warning names the topic once; a fresh sample brings the law back, said once."""
+    rig = make_rig()
+    rig.feed(1)
+    for tick in range(2, 60):
+        rig.feed(tick, skip=(ODOM,))
+    stale = [(s, r) for s, r in rig.out.ticks if r.status & STATUS_STALE_SENSORS]
+    # Ticks 2..51 are within 50 ms of the odometry of tick 1: each waits, and runs when a
+    # later joint sample finds it too far behind.
+    assert stale and stale[0][0] == 52 * MS
+    for _, result in stale:
+        assert result.output is None
+        gravity = rig.cycle.law.gravity([rig.q])
+        np.testing.assert_array_equal(result.efforts[0], gravity[0])
+    assert rig.log.count(f"{ODOM}: stale or missing", "warning") == 1
+    rig.feed(60)
+    assert rig.out.ticks[-1][1].status == 0 and rig.out.ticks[-1][1].output is not None
+    assert rig.log.count(f"{ODOM}: fresh again", "info") == 1
+
+
+def test_a_refused_sample_counts_as_arrived_and_its_tick_runs_stale() -> None:
+    """A refused sample does not stall its tick: the tick runs at once, with that input stale
+    (gravity compensation), the refusal counted and named once per cause."""
+    rig = make_rig()
+    rig.feed(1)
+    rig.feed(2, skip=(ODOM,))
+    assert rig.out.stamps == [1 * MS]
+    rig.cycle.refuse(ODOM, "zero quaternion: cannot normalise", 2 * MS)
+    assert rig.out.stamps == [1 * MS, 2 * MS]
+    assert rig.out.ticks[-1][1].status & STATUS_STALE_SENSORS
+    rig.feed(3, skip=(ODOM,))
+    rig.cycle.refuse(ODOM, "zero quaternion: cannot normalise", 3 * MS)
+    assert rig.cycle.counters.refused == {ODOM: 2}
+    assert rig.log.count(f"{ODOM}: sample refused: zero quaternion", "warning") == 1
+
+
+def test_a_re_sent_tick_is_answered_again_unchanged_and_not_computed_again() -> None:
+    rig = make_rig()
+    rig.feed(1)
+    rig.sample(JOINTS, 1)  # the bridge re-sends tick 1: it got no answer
+    rig.sample(JOINTS, 1)
+    assert rig.out.stamps == [1 * MS] and rig.out.again == 2
+
+
+def test_a_late_older_sample_is_dropped_counted_and_never_replaces_the_newer() -> None:
+    rig = make_rig()
+    rig.feed(5)
+    newer = rig.cycle.samples[ODOM].value
+    rig.sample(ODOM, 3)
+    rig.sample(ODOM, 4)
+    assert rig.cycle.samples[ODOM].value is newer and rig.cycle.samples[ODOM].stamp_ns == 5 * MS
+    assert rig.cycle.counters.out_of_order == 2
+    assert rig.log.count(f"{ODOM}: a sample stamped 0.003 s came after", "warning") == 1
+
+
+def test_ticks_out_of_order_are_answered_only_when_newer_than_every_earlier_one() -> None:
+    rig = make_rig()
+    for tick in (1, 2, 4, 3, 5):
+        rig.feed(tick)
+    assert rig.out.stamps == [1 * MS, 2 * MS, 4 * MS, 5 * MS]
+
+
+def test_sensor_time_back_by_more_than_a_second_starts_over() -> None:
+    """A restarted simulator: every sample of the old run forgotten, the law started afresh,
+    and the new run's first tick answered."""
+    rig = make_rig()
+    for tick in range(1995, 2001):
+        rig.feed(tick)
+    resets = []
+    rig.cycle.law.controller.reset = lambda: resets.append(True)  # type: ignore[method-assign]
+    rig.sample(JOINTS, 5)  # sensor time 2.000 -> 0.005 s
+    assert resets == [True]
+    assert rig.log.count("sensor time went back from 2.000 s to 0.005 s", "warning") == 1
+    assert rig.cycle.samples[ODOM].value is None  # the old run's, forgotten
+    rig.feed(6)
+    assert rig.out.stamps[-1] == 6 * MS
+
+
+def test_sensor_time_back_after_a_silence_starts_over_too() -> None:
+    rig = make_rig()
+    for tick in range(1, 100):
+        rig.feed(tick)
+    rig.clock.now += 1.0  # /joint_states silent for longer than sensor_timeout_wall_s
+    rig.sample(JOINTS, 50)  # back by 49 ms only
+    assert rig.log.count("starting over", "warning") == 1
+
+
+def test_on_its_timer_the_cycle_answers_the_first_sample_then_ticks_on_the_timer() -> None:
+    """tick_source timer: the first complete sample ticks at once (a bridge that starts its
+    clock at the first command needs it); after that samples only wait for the timer, which
+    ticks once per new joint stamp."""
+    rig = make_rig(tick_source="timer")
+    rig.feed(1)
+    assert rig.out.stamps == [1 * MS]
+    rig.feed(2)
+    rig.feed(3)
+    assert rig.out.stamps == [1 * MS]
+    rig.cycle.on_timer()
+    rig.cycle.on_timer()
+    assert rig.out.stamps == [1 * MS, 3 * MS]
+
+
+def test_no_tick_runs_before_the_awaited_subscriber_listens() -> None:
+    """wait_for_subscriber: the held sample ticks once the subscriber listens (asked on each
+    sample and every 0.1 s); a warning after GATE_PATIENCE_S names the node and what matched;
+    once open the gate stays open."""
+    rig = make_rig(wait_for_subscriber="mic_record")
+    rig.out.listens = False
+    rig.feed(1)
+    rig.feed(2)
+    rig.cycle.check_liveness()
+    assert rig.out.stamps == []
+    rig.clock.now += GATE_PATIENCE_S + 0.5
+    rig.cycle.check_liveness()
+    rig.cycle.check_liveness()
+    assert rig.log.count("waiting for node 'mic_record'", "warning") == 1
+    assert rig.log.count("no subscription matched") == 1
+    rig.out.listens = True
+    rig.cycle.check_liveness()
+    assert rig.out.stamps == [2 * MS]
+    assert rig.log.count("mic_record subscribes to", "info") == 1
+    rig.out.listens = False
+    rig.feed(3)
+    assert rig.out.stamps == [2 * MS, 3 * MS]
+
+
+def test_silent_joint_states_stop_the_commanding_until_they_return() -> None:
+    rig = make_rig()
+    rig.feed(1)
+    rig.clock.now += 0.3
+    rig.cycle.check_liveness()
+    assert rig.cycle.gate.commanding
+    rig.clock.now += 0.3  # 0.6 s > sensor_timeout_wall_s = 0.5 s
+    rig.cycle.check_liveness()
+    rig.cycle.check_liveness()
+    assert not rig.cycle.gate.commanding
+    assert rig.log.count(f"{JOINTS}: no sample for 0.60 s", "warning") == 1
+    rig.feed(2)
+    assert rig.cycle.gate.commanding and rig.out.stamps == [1 * MS, 2 * MS]
+    assert rig.log.count("samples are back: commanding again", "info") == 1
+
+
+def test_each_tick_uses_the_desired_motion_at_its_own_stamp() -> None:
+    """Sampled ahead for the next period once a command is out, but a tick at another stamp
+    (a sample missed), or after the trajectory was replaced, samples its own."""
+    rig = make_rig("dual_arm_box")
+    first = rig.cycle.trajectory
+    other = MinimumJerk(np.zeros(3), np.ones(3), duration=1.0, t0=0.9)
+    for tick in (1001, 1002, 1003, 1005, 1006, 1007):
+        if tick == 1006:
+            rig.cycle.replace_trajectory(other)
+        rig.feed(tick)
+        expected = (first if tick < 1006 else other).sample(tick * MS * 1e-9)
+        desired = rig.cycle.desired
+        assert desired is not None
+        for name in ("position", "rotation", "twist", "accel"):
+            assert getattr(desired, name).tolist() == getattr(expected, name).tolist()
+
+
+def test_a_burst_of_samples_holds_one_sample_per_input() -> None:
+    rig = make_rig()
+    for tick in range(1, 2001):
+        rig.feed(tick)
+    assert len(rig.cycle.samples.latest) == 4 and len(rig.out.ticks) == 2000

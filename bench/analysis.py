@@ -35,14 +35,11 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from mic_controller.analysis.cdr import CdrDecoder
 from mic_controller.analysis.run import analyze_run
 from mic_controller.recording.mcap_writer import McapWriter
-from mic_controller.recording.rosbag2_layout import (
-    OfferedQos,
-    message_definition,
-    qos_profiles_yaml,
-)
+from mic_controller.recording.rosbag2_layout import OfferedQos, qos_profiles_yaml
+from mic_controller.wire.cdr import CdrDecoder
+from mic_controller.wire.msgdef import message_definition
 from mic_msgs.msg import EffortCommand, MicState, SimStatus
 
 ARMS = ("left", "right")

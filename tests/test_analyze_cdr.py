@@ -10,9 +10,8 @@ from hypothesis import strategies as st
 from rclpy.serialization import serialize_message
 from sensor_msgs.msg import JointState
 
-from mic_controller.analysis.cdr import CdrDecoder, CdrError
-from mic_controller.analysis.msgdef import parse_schema
-from mic_controller.recording.rosbag2_layout import message_definition
+from mic_controller.wire.cdr import CdrDecoder, CdrError
+from mic_controller.wire.msgdef import message_definition, parse_schema
 from mic_msgs.msg import MicState
 
 

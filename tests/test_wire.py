@@ -1,4 +1,4 @@
-"""mic_controller.wire: serialized per-tick messages with numpy views on their fields.
+"""mic_controller.wire.image: serialized per-tick messages with numpy views on their fields.
 
 What the nodes rely on: bytes written through the views deserialize (rclpy) to the values
 written; a received message is read through the views only when its layout and strings are
@@ -8,6 +8,9 @@ same bytes in any process (no uninitialized padding on the wire).
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pytest
 from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
@@ -16,8 +19,9 @@ from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
+import mic_controller.wire
 from harness import TopicProbe
-from mic_controller.wire import WireImage
+from mic_controller.wire.image import WireImage
 from mic_msgs.msg import EffortCommand, MicState
 
 NAMES = [f"left_joint_{i}" for i in range(1, 8)] + [f"right_joint_{i}" for i in range(1, 8)]
@@ -143,3 +147,27 @@ def test_what_a_typed_publisher_sends_is_read_in_place(
     assert image.size == len(wire_bytes) <= len(serialize_message(prototype))
     assert image.load(wire_bytes) and image.load(serialize_message(prototype))
     assert deserialize_message(image.tobytes(), kind) == prototype
+
+
+def test_the_package_exports_each_name_from_its_module_and_only_the_image_needs_rclpy() -> None:
+    """``from mic_controller.wire import X`` gives the defining module's X; the CDR walk, the
+    definitions, the field names and the analysis of recordings load no rclpy."""
+    for name in mic_controller.wire.__all__:
+        value = getattr(mic_controller.wire, name)
+        assert value is getattr(sys.modules[f"mic_controller.wire.{_home(name)}"], name)
+    code = (
+        "import sys\n"
+        "import mic_controller.analysis.run, mic_controller.wire.cdr, mic_controller.wire.msgdef\n"
+        "from mic_controller.wire import CDR_HEADER, pose_fields, type_name_of\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'rclpy'))\n"
+    )
+    done = subprocess.run(
+        [sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=60
+    )
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]", done.stdout
+
+
+def _home(name: str) -> str:
+    """The module of mic_controller.wire that defines ``name`` (its __init__ says)."""
+    return mic_controller.wire._EXPORTS[name]

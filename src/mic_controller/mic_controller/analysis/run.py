@@ -1,8 +1,9 @@
 """Analyse one recorded run from its topics alone (names and types: ``mic_controller.topics``).
 
 The run is read batch by batch (:mod:`.mcap_reader`), each topic's batch decoded into
-numpy columns (:mod:`.cdr`) and folded into bounded accumulators (:mod:`.streaming`); the
-metrics (:mod:`.metrics`) are computed once at the end. Time is the sim time of the
+numpy columns (:mod:`mic_controller.wire.cdr`) and folded into bounded accumulators
+(:mod:`.streaming`, :mod:`.accumulators`); the metrics (:mod:`.metrics`) are computed once
+at the end. Time is the sim time of the
 messages' header stamps [s] (shifted to start at 0 when the stamps are wall-clock times).
 
 What is read from where:
@@ -29,11 +30,11 @@ from numpy.typing import NDArray
 
 from mic_controller import topics
 from mic_controller.analysis.accumulators import AnalysisOptions, RunAccumulators, RunResult
-from mic_controller.analysis.cdr import CdrDecoder, CdrError
 from mic_controller.analysis.mcap_reader import ChannelBatch, McapRun, SchemaInfo
-from mic_controller.analysis.msgdef import SchemaError
 from mic_controller.analysis.streaming import Column, Signal
 from mic_controller.analysis.summary import build_report
+from mic_controller.wire.cdr import CdrDecoder, CdrError
+from mic_controller.wire.msgdef import SchemaError
 
 STATUS_EFFORT_SATURATED = 4  # mic_msgs/MicState.STATUS_EFFORT_SATURATED
 _STAMP = ["header.stamp.sec", "header.stamp.nanosec"]

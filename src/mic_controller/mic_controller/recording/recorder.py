@@ -37,14 +37,13 @@ from mic_controller import __version__
 from mic_controller.recording.mcap_format import check_compression
 from mic_controller.recording.mcap_writer import DEFAULT_CHUNK_SIZE, McapWriter
 from mic_controller.recording.rosbag2_layout import (
-    DefinitionNotFoundError,
     OfferedQos,
     TopicSummary,
     bag_metadata_yaml,
-    message_definition,
     qos_profiles_yaml,
 )
 from mic_controller.ros_runtime import StartupError
+from mic_controller.wire.msgdef import DefinitionNotFoundError, message_definition
 
 RUN_METADATA = "mic_run"  # our own Metadata record (scenario, recorder settings)
 

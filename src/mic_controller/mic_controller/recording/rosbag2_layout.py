@@ -2,10 +2,9 @@
 
 No rclpy here: the recorder turns rclpy's objects into the plain values below.
 
-- Schema data: the full concatenated ``.msg`` definition of a type, built like rosbag2's
-  ``LocalMessageDefinitionSource``: the type's ``.msg`` text, then for every dependency
-  (depth first, each once, in sorted order per level) a line of 80 ``=``, ``MSG: pkg/Type``
-  and that type's text. Falls back to the ``.idl`` files (encoding ``ros2idl``).
+- Schema data: the full concatenated ``.msg`` definition of a type, as rosbag2 builds it:
+  :func:`mic_controller.wire.msgdef.message_definition` (re-exported here with its error
+  and separator), which the controller's wire images read too.
 - Channel metadata: ``offered_qos_profiles`` (YAML list of the publishers' QoS) and
   ``topic_type_hash`` (``RIHS01_...``).
 - The ``rosbag2`` Metadata record: ``serialized_metadata`` = the bag metadata YAML.
@@ -14,47 +13,33 @@ No rclpy here: the recorder turns rclpy's objects into the plain values below.
 from __future__ import annotations
 
 import os
-import re
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 
 import yaml
-from ament_index_python.packages import PackageNotFoundError, get_package_share_directory
+
+from mic_controller.wire.msgdef import (
+    DEFINITION_SEPARATOR,
+    DefinitionNotFoundError,
+    message_definition,
+)
+
+__all__ = [
+    "BAG_METADATA_VERSION",
+    "DEFINITION_SEPARATOR",
+    "INFINITE_NS",
+    "ROS_DISTRO",
+    "DefinitionNotFoundError",
+    "OfferedQos",
+    "TopicSummary",
+    "bag_metadata_yaml",
+    "message_definition",
+    "qos_profiles_yaml",
+]
 
 BAG_METADATA_VERSION = 9  # Jazzy
 ROS_DISTRO = os.environ.get("ROS_DISTRO") or "jazzy"
-DEFINITION_SEPARATOR = "=" * 80
 INFINITE_NS = 9_223_372_036_854_775_807  # RMW_DURATION_INFINITE {9223372036 s, 854775807 ns}
-
-_PRIMITIVES = frozenset(
-    [
-        "bool",
-        "byte",
-        "char",
-        "float32",
-        "float64",
-        "int8",
-        "uint8",
-        "int16",
-        "uint16",
-        "int32",
-        "uint32",
-        "int64",
-        "uint64",
-        "string",
-    ]
-)
-# Field types in a .msg ("foo_msgs/Bar" in "foo_msgs/Bar[] bar"), as rosbag2 matches them.
-_MSG_FIELD_TYPE = re.compile(r"(?:^|\n)\s*([a-zA-Z0-9_/]+)(?:\[[^\]]*\])?\s+")
-_IDL_INCLUDE = re.compile(r"(?:^|\n)#include\s+(?:\"|<)([a-zA-Z0-9_/]+)\.idl(?:\"|>)")
-_TYPE_NAME = re.compile(
-    r"^([a-zA-Z][a-zA-Z0-9_]*)/(?:([a-zA-Z][a-zA-Z0-9_]*)/)?([a-zA-Z][a-zA-Z0-9_]*)$"
-)
-
-
-class DefinitionNotFoundError(LookupError):
-    """No .msg/.idl file for a type in the ament index."""
 
 
 @dataclass(frozen=True)
@@ -153,71 +138,3 @@ def bag_metadata_yaml(
         "ros_distro": ROS_DISTRO,
     }
     return yaml.safe_dump(data, sort_keys=False)
-
-
-# --- message definitions ----------------------------------------------------------------
-def _split_type(type_name: str) -> tuple[str, str, str]:
-    match = _TYPE_NAME.match(type_name)
-    if match is None:
-        raise DefinitionNotFoundError(f"type name not understood: {type_name!r}")
-    package, namespace, name = match.groups()
-    return package, namespace or "msg", name
-
-
-def _share_directory(package: str) -> Path:
-    try:
-        return Path(get_package_share_directory(package))
-    except PackageNotFoundError:
-        raise DefinitionNotFoundError(f"package {package!r} is not in the ament index") from None
-
-
-def _load(type_name: str, extension: str) -> str:
-    package, namespace, name = _split_type(type_name)
-    path = _share_directory(package) / namespace / f"{name}{extension}"
-    try:
-        return path.read_text()
-    except OSError:
-        raise DefinitionNotFoundError(f"no {path}") from None
-
-
-def _dependencies(text: str, package: str, extension: str) -> list[str]:
-    if extension == ".idl":
-        return sorted(set(_IDL_INCLUDE.findall(text)))
-    deps: set[str] = set()
-    for field_type in _MSG_FIELD_TYPE.findall(text):
-        if field_type in _PRIMITIVES:
-            continue
-        deps.add(field_type if "/" in field_type else f"{package}/{field_type}")
-    return sorted(deps)
-
-
-def _full_text(root: str, extension: str) -> str:
-    seen: set[str] = set()
-    tag = "MSG" if extension == ".msg" else "IDL"
-
-    def append(type_name: str, depth: int) -> str:
-        if depth <= 0:
-            raise DefinitionNotFoundError(f"definition of {root} nests too deeply")
-        text = _load(type_name, extension)
-        out = text
-        for dep in _dependencies(text, _split_type(type_name)[0], extension):
-            if dep not in seen:
-                seen.add(dep)
-                out += f"\n{DEFINITION_SEPARATOR}\n{tag}: {dep}\n" + append(dep, depth - 1)
-        return out
-
-    if extension == ".msg":
-        return append(root, 50)
-    return f"{DEFINITION_SEPARATOR}\n{tag}: {root}\n" + append(root, 50)
-
-
-def message_definition(type_name: str) -> tuple[str, str]:
-    """(schema encoding, full concatenated definition) of ``type_name`` ("pkg/msg/Type").
-
-    ``("ros2msg", text)`` from the .msg files, else ``("ros2idl", text)`` from the .idl files.
-    Raises :class:`DefinitionNotFoundError` when neither exists.
-    """
-    try:
-        return "ros2msg", _full_text(type_name, ".msg")
-    except DefinitionNotFoundError:
-        return "ros2idl", _full_text(type_name, ".idl")

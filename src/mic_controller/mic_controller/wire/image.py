@@ -4,7 +4,7 @@ A node that sends the same message type every tick, with the same strings and se
 lengths (the joint names of /joint_states, the frame ids), spends most of a publish turning
 the Python message into C and serializing it. A :class:`WireImage` does that once: it
 serializes a prototype with rclpy, finds where every numeric field sits in the bytes (by
-walking the type's ``ros2msg`` definition, as :mod:`mic_controller.analysis.cdr` does for
+walking the type's ``ros2msg`` definition, as :mod:`.cdr` does for
 recordings), and from then on the node writes numbers into numpy views of the buffer and
 publishes the bytes (``Publisher.publish(bytes)``). The same image reads a raw subscription's
 bytes back through the views, without building a Python message.
@@ -29,16 +29,20 @@ import numpy as np
 from numpy.typing import NDArray
 from rclpy.serialization import deserialize_message, serialize_message
 
-from mic_controller.analysis.cdr import PRIMITIVE_LAYOUT, CdrDecoder, Leaf
-from mic_controller.recording.rosbag2_layout import message_definition
+from mic_controller.wire.cdr import CDR_HEADER, PRIMITIVE_LAYOUT, CdrDecoder, Leaf
+from mic_controller.wire.fields import (
+    pose_fields,
+    quaternion_fields,
+    twist_fields,
+    vector3_fields,
+    wrench_fields,
+)
+from mic_controller.wire.msgdef import message_definition, type_name_of
 
 # Bytes after a message's last field that load() ignores: serialize_message's slack (measured
 # 0-7 bytes, up to a multiple of 8) and any alignment padding a writer may add (XCDR allows
 # up to 3, flagged in the options bytes; Fast DDS sent none here).
 TRAILING_SLACK = 8
-# The encapsulation header (representation id and options) before a CDR payload, from which
-# the payload's alignment counts.
-CDR_HEADER = 4
 
 
 def _size_code(type_name: str) -> tuple[int, str]:
@@ -47,43 +51,10 @@ def _size_code(type_name: str) -> tuple[int, str]:
     return size, "<" + code
 
 
-def type_name_of(msg_type: Any) -> str:
-    """``"pkg/msg/Type"`` of a rosidl Python message class."""
-    package = msg_type.__module__.split(".", 1)[0]
-    return f"{package}/msg/{msg_type.__name__}"
-
-
-# The scalar fields of the geometry_msgs types a tick reads or writes, in message order: what
-# the views below span and what float64_index takes.
-def vector3_fields(prefix: str) -> list[str]:
-    """Vector3 / Point at ``prefix``: x, y, z."""
-    return [f"{prefix}.{a}" for a in "xyz"]
-
-
-def quaternion_fields(prefix: str) -> list[str]:
-    """Quaternion at ``prefix``: x, y, z, w."""
-    return [f"{prefix}.{a}" for a in "xyzw"]
-
-
-def pose_fields(prefix: str) -> list[str]:
-    """Pose at ``prefix``: position x, y, z, orientation x, y, z, w."""
-    return vector3_fields(f"{prefix}.position") + quaternion_fields(f"{prefix}.orientation")
-
-
-def wrench_fields(prefix: str) -> list[str]:
-    """Wrench at ``prefix``: force x, y, z, torque x, y, z."""
-    return vector3_fields(f"{prefix}.force") + vector3_fields(f"{prefix}.torque")
-
-
-def twist_fields(prefix: str) -> list[str]:
-    """Twist at ``prefix``: linear x, y, z, angular x, y, z."""
-    return vector3_fields(f"{prefix}.linear") + vector3_fields(f"{prefix}.angular")
-
-
 class WireImage:
     """The serialized bytes of one message, with writable numpy views on its numeric fields.
 
-    Field paths as in :mod:`mic_controller.analysis.cdr`: ``header.stamp.sec``,
+    Field paths as in :mod:`.cdr`: ``header.stamp.sec``,
     ``position`` (a sequence: one view of all its elements), ``ee_wrench_required[1].force.x``.
     """
 

@@ -1,4 +1,4 @@
-"""Decode CDR messages (as ROS 2 puts them on the wire) from their ``ros2msg`` schema, no ROS.
+"""Decode CDR messages (as ROS 2 puts them on the wire) from their ``ros2msg`` schema, no rclpy.
 
 Two ways in:
 - :meth:`CdrDecoder.decode`: one message into nested dicts and lists (slow, for names and
@@ -9,6 +9,11 @@ Two ways in:
   every length prefix), checks on all the others that their length prefixes hold the same
   values (then their layout is the same), and reads each requested field as a strided view
   of the stacked bytes. Messages that differ fall into their own layout groups.
+
+Own code where mcap_ros2 and rosbags deserialize CDR too: theirs build one Python message at
+a time, and what is needed here is where each field lies in the bytes -- for the columns of
+a whole batch, and for the nodes' wire images (:mod:`.image`), which write and read
+per-tick messages through views at those offsets.
 
 Encoding: plain CDR (XCDR1), little or big endian, after the 4-byte encapsulation header;
 primitives are aligned to their size relative to the end of that header.
@@ -28,7 +33,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from mic_controller.analysis.msgdef import PRIMITIVES, MsgSpec, normalize, parse_schema
+from mic_controller.wire.msgdef import PRIMITIVES, MsgSpec, normalize, parse_schema
 
 # primitive -> (size [bytes], numpy dtype code, struct code)
 PRIMITIVE_LAYOUT: dict[str, tuple[int, str, str]] = {
@@ -46,7 +51,9 @@ PRIMITIVE_LAYOUT: dict[str, tuple[int, str, str]] = {
     "uint64": (8, "u8", "Q"),
     "float64": (8, "f8", "d"),
 }
-_HEADER = 4  # encapsulation header: representation id (2), options (2)
+# The encapsulation header before a CDR payload, from whose end the payload aligns:
+# representation id (2 bytes), options (2).
+CDR_HEADER = 4
 
 
 class CdrError(ValueError):
@@ -85,7 +92,7 @@ class _Walker:
     def __init__(self, specs: dict[str, MsgSpec], data: bytes, decode: bool) -> None:
         self.specs = specs
         self.data = data
-        if len(data) < _HEADER:
+        if len(data) < CDR_HEADER:
             raise CdrError(f"{len(data)} bytes: shorter than the CDR header")
         kind = data[1]
         if data[0] != 0 or kind not in (0, 1):
@@ -98,8 +105,8 @@ class _Walker:
         self.strings: list[tuple[int, int]] = []
 
     def _align(self, pos: int, size: int) -> int:
-        rel = pos - _HEADER
-        return _HEADER + (rel + size - 1) // size * size
+        rel = pos - CDR_HEADER
+        return CDR_HEADER + (rel + size - 1) // size * size
 
     def _u32(self, pos: int) -> tuple[int, int]:
         pos = self._align(pos, 4)
@@ -172,13 +179,13 @@ class CdrDecoder:
     def decode(self, data: bytes) -> dict[str, Any]:
         """One message as nested dicts/lists (numbers and strings)."""
         walker = _Walker(self.specs, data, decode=True)
-        out, _ = walker.walk(self.type_name, _HEADER, "")
+        out, _ = walker.walk(self.type_name, CDR_HEADER, "")
         return dict(out)
 
     def layout(self, data: bytes) -> Layout:
         """The byte layout of ``data`` (and of every message with the same length prefixes)."""
         walker = _Walker(self.specs, data, decode=False)
-        _, end = walker.walk(self.type_name, _HEADER, "")
+        _, end = walker.walk(self.type_name, CDR_HEADER, "")
         return Layout(
             len(data),
             walker.leaves,

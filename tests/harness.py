@@ -1,26 +1,25 @@
 """Test harness: real processes on a private ROS domain, always cleaned up.
 
 Every process a test starts goes through :class:`Processes`, which ends it (SIGINT, then
-SIGKILL) when the test finishes, pass or fail.
+SIGKILL) when the test finishes, pass or fail; it runs them with mic_run's own supervisor
+(``mic_sim_bridge.supervisor``).
 """
 
 from __future__ import annotations
 
 import contextlib
 import os
-import re
 import signal
 import subprocess
 import sys
 import time
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
 from pathlib import Path
-from typing import IO, Any
+from typing import Any
 
 from ament_index_python.packages import get_package_prefix
 
-from mic_sim_bridge.mic_run import private_domain
+from mic_sim_bridge.supervisor import Child, Supervisor, private_domain
 
 REPO = Path(__file__).resolve().parent.parent
 HELPERS = Path(__file__).resolve().parent / "helpers"
@@ -47,53 +46,9 @@ def executable_path(package: str, executable: str) -> Path:
     return Path(get_package_prefix(package)) / "lib" / package / executable
 
 
-@dataclass
-class Proc:
-    """A started process, with its output captured to files."""
-
-    name: str
-    popen: subprocess.Popen[bytes]
-    stdout_path: Path
-    stderr_path: Path
-    _files: list[IO[bytes]] = field(default_factory=list)
-
-    def wait(self, timeout: float) -> int:
-        return self.popen.wait(timeout=timeout)
-
-    @property
-    def returncode(self) -> int | None:
-        return self.popen.poll()
-
-    def stdout(self) -> str:
-        return self.stdout_path.read_text(errors="replace")
-
-    def stderr(self) -> str:
-        return self.stderr_path.read_text(errors="replace")
-
-    def output(self) -> str:
-        return self.stdout() + self.stderr()
-
-    def signal(self, signum: int) -> None:
-        if self.popen.poll() is None:
-            os.killpg(self.popen.pid, signum)
-
-    def wait_for_output(self, text: str, timeout: float) -> bool:
-        """Wait until ``text`` appears in stdout or stderr, or the process exits."""
-        return self.wait_for_match(re.escape(text), timeout)
-
-    def wait_for_match(self, pattern: str, timeout: float) -> bool:
-        """Wait until the regular expression ``pattern`` (``^`` and ``$`` at each line) matches
-        stdout or stderr, or the process exits."""
-        regex = re.compile(pattern, re.MULTILINE)
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            if regex.search(self.output()):
-                return True
-            if self.popen.poll() is not None:
-                return regex.search(self.output()) is not None
-            time.sleep(0.05)
-        return False
-
+# A started process, its output captured to files (the supervisor's Child: name, popen,
+# returncode, wait, stdout, stderr, output, signal, wait_for_output, wait_for_match).
+Proc = Child
 
 # mic_run's first progress line past 0 % (it shows the first /sim/status it received, which can
 # come a tenth of the run or more in: discovery).
@@ -101,12 +56,17 @@ MIC_RUN_PROGRESS = r"^ +[1-9]\d* % "
 
 
 class Processes:
-    """Starts processes for one test and ends every one of them afterwards."""
+    """Starts processes for one test and ends every one of them afterwards (through mic_run's
+    supervisor: each in a process group of its own, its stdout and stderr to files)."""
 
     def __init__(self, workdir: Path) -> None:
         self.workdir = workdir
-        self.procs: list[Proc] = []
+        self.supervisor = Supervisor()
         self.killed: list[str] = []  # the names of those SIGKILLed by stop_all, in order
+
+    @property
+    def procs(self) -> list[Proc]:
+        return self.supervisor.children
 
     def start(
         self,
@@ -114,21 +74,11 @@ class Processes:
         name: str | None = None,
         env: dict[str, str] | None = None,
     ) -> Proc:
+        """Start ``cmd`` (its environment: ours with ``env`` over it)."""
         name = name or Path(str(cmd[0])).name
-        index = len(self.procs)
-        out = (self.workdir / f"{index}-{name}.out").open("wb")
-        err = (self.workdir / f"{index}-{name}.err").open("wb")
-        popen = subprocess.Popen(
-            [str(c) for c in cmd],
-            stdout=out,
-            stderr=err,
-            stdin=subprocess.DEVNULL,
-            env={**os.environ, **(env or {})},
-            start_new_session=True,  # own process group: signals reach its children too
-        )
-        proc = Proc(name, popen, Path(out.name), Path(err.name), [out, err])
-        self.procs.append(proc)
-        return proc
+        stem = f"{len(self.procs)}-{name}"
+        out, err = self.workdir / f"{stem}.out", self.workdir / f"{stem}.err"
+        return self.supervisor.start(name, cmd, stdout=out, stderr=err, env=env)
 
     def python(self, script: Path, *args: str, name: str | None = None) -> Proc:
         return self.start([sys.executable, str(script), *args], name=name or script.stem)
@@ -137,19 +87,10 @@ class Processes:
         """SIGINT to every process still running; SIGKILL to those not gone ``grace`` s later,
         whose names go to ``killed``: a node that does not exit on SIGINT is a bug of its own,
         and it leaves its Fast DDS segments behind."""
-        for proc in self.procs:
-            proc.signal(signal.SIGINT)
-        deadline = time.monotonic() + grace
-        for proc in self.procs:
-            try:
-                proc.popen.wait(timeout=max(0.1, deadline - time.monotonic()))
-            except subprocess.TimeoutExpired:
-                proc.signal(signal.SIGKILL)
-                proc.popen.wait(timeout=5)
-                self.killed.append(proc.name)
-        for proc in self.procs:
-            for handle in proc._files:
-                handle.close()
+        self.supervisor.stop(
+            together=True, escalation=((signal.SIGINT, grace), (signal.SIGKILL, 5.0))
+        )
+        self.killed = [p.name for p in self.procs if p.stopped_by is signal.SIGKILL]
 
 
 class TopicProbe:

@@ -1,5 +1,5 @@
 """Timing faults (issue #9) on a running mic_node, with the test playing the simulator: one input
-topic drops out, a burst at many times the rate, duplicated and out-of-order stamps; and the
+topic drops out, a burst at many times the rate; and the
 singular situations (a stretched arm, degenerate grasps). Each test's docstring states what
 mic_node must do. Measured figures are printed (``pytest -s``) and never asserted as times."""
 
@@ -279,117 +279,9 @@ def test_a_burst_at_ten_times_the_rate_is_absorbed_with_bounded_memory(
 # ----------------------------------------------------------------------------- duplicates
 
 
-def test_duplicated_samples_are_computed_once_and_answered_again_identically(
-    dual_arm: tuple[PlayedSim, Proc],
-) -> None:
-    """Ticks 1-150: each tick's whole set of samples arrives again after it was answered (as
-    a lockstep simulator re-publishes a tick). Ticks 151-300: every sample arrives twice in a
-    row.
-
-    Expected: each tick is computed once -- one MicState per tick, its ``tick`` counter going
-    up by one per tick, never stale. A repeated /joint_states of the tick just computed is
-    answered again with the very same command (the lockstep re-publication path), so the
-    first 150 ticks get exactly two identical commands each; a repeat arriving before the tick
-    is complete just replaces the sample, so the later ticks get one (or, should the repeat
-    overtake another topic's sample, two identical). Efforts finite and within the limits."""
-    sim, node = dual_arm
-    for tick in range(1, 151):
-        assert sim.step(tick, True, node)
-        sim.send(tick)
-        assert sim.probe.spin_until(
-            lambda t=tick: len(sim.answers().get(t, [])) >= 2, 20.0, [node]
-        ), f"tick {tick} was not answered again"
-    for tick in range(151, 301):
-        for topic in sim.order:
-            sim.send(tick, only=[topic])
-            sim.send(tick, only=[topic])
-        assert sim.probe.spin_until(lambda t=tick: t in sim.answers(), 20.0, [node])
-    sim.probe.spin_until(lambda: False, 0.2)
-    answers = sim.answers()
-    assert all(len(answers[t]) == 2 for t in range(1, 151)), [len(answers[t]) for t in range(1, 6)]
-    assert all(len(answers[t]) in (1, 2) for t in range(151, 301))
-    for t in range(1, 301):
-        assert all(list(c.effort) == list(answers[t][0].effort) for c in answers[t])
-    states = [s for s in sim.states if 1 <= tick_of(s) <= 300]
-    assert [tick_of(s) for s in states] == list(range(1, 301))
-    counters = [s.tick for s in states]
-    assert counters == list(range(counters[0], counters[0] + len(counters)))
-    assert not any(s.status & MicState.STATUS_STALE_SENSORS for s in states)
-    largest = check_efforts(sim.commands, effort_limits(sim.scenario))
-    doubled = sum(len(answers[t]) == 2 for t in range(151, 301))
-    print(
-        f"\nduplicates: 300 ticks, each computed once; the 150 re-sent after their answer were "
-        f"answered twice, identically; of the 150 with every sample doubled, {doubled} got a "
-        f"second (identical) answer; max |effort| {largest:.1f} N m"
-    )
-
-
-# ----------------------------------------------------------------------------- out of order
-
-
-def test_ticks_out_of_order_are_answered_only_when_newer_than_every_earlier_one(
-    dual_arm: tuple[PlayedSim, Proc],
-) -> None:
-    """400 ticks arrive shuffled within windows of 5 (each tick's samples together).
-
-    Expected: mic_node answers exactly the ticks newer than every tick before them (an older
-    stamp is ignored, never answered: commands never go back in time) and never reports a stale
-    sensor for them; efforts finite and within the limits; afterwards, in-order ticks are
-    answered one by one as before."""
-    sim, node = dual_arm
-    rng = np.random.default_rng(9)
-    order = [int(t) for w in range(1, 401, 5) for t in rng.permutation(np.arange(w, w + 5))]
-    expected, newest = [], 0
-    for tick in order:
-        newer = tick > newest
-        if newer:
-            expected.append(tick)
-            newest = tick
-        sim.step(tick, newer, node)
-    for tick in range(401, 451):
-        assert sim.step(tick, True, node), f"tick {tick} unanswered after the shuffle"
-    sim.probe.spin_until(lambda: False, 0.2)
-    answered = [tick_of(c) for c in sim.commands if 1 <= tick_of(c) <= 400]
-    assert answered == expected, (answered[:10], expected[:10])
-    states = [s for s in sim.states if 1 <= tick_of(s) <= 450]
-    assert not any(s.status & MicState.STATUS_STALE_SENSORS for s in states)
-    largest = check_efforts(sim.commands, effort_limits(sim.scenario))
-    print(
-        f"\nout of order: 400 ticks shuffled in windows of 5: {len(expected)} newer than all "
-        f"before them, all answered, {400 - len(expected)} older ones ignored; max |effort| "
-        f"{largest:.1f} N m"
-    )
-
-
-def test_a_late_older_sample_does_not_replace_the_newer_one(
-    dual_arm: tuple[PlayedSim, Proc],
-) -> None:
-    """The odometry of tick k+1 arrives, then a late odometry of tick k (a second publisher
-    on the topic, a replayed bag), then the rest of tick k+1.
-
-    Expected: the older sample is dropped -- it must not replace the newer one mic_node holds
-    -- so tick k+1, whose samples are all there, is answered at once with the law (no stale
-    bit)."""
-    sim, node = dual_arm
-    for tick in range(1, 51):
-        assert sim.step(tick, True, node)
-    late = {}
-    for k in range(51, 81, 10):  # 3 times: k+1's odometry, k's again, the rest of k+1
-        assert sim.step(k, True, node)
-        sim.send(k + 1, only=[topics.OBJECT_ODOM])
-        sim.send(k, only=[topics.OBJECT_ODOM])
-        sim.send(k + 1, skip=(topics.OBJECT_ODOM,))
-        # An answer takes milliseconds here; 2 s is generous (and the cost of each failure).
-        late[k + 1] = sim.probe.spin_until(lambda t=k + 1: t in sim.answers(), 2.0, [node])
-        for tick in range(k + 2, k + 10):
-            assert sim.step(tick, True, node)
-    states = {tick_of(s): s for s in sim.states}
-    unanswered = [t for t, ok in late.items() if not ok]
-    stale = [t for t in late if t in states and states[t].status & STALE]
-    assert not unanswered and not stale, (
-        f"ticks after a late older odometry: {len(unanswered)} of {len(late)} unanswered "
-        f"{unanswered[:5]}, {len(stale)} stale {stale[:5]}"
-    )
+# Duplicated, shuffled and late samples: the rules' unit tests hold them without DDS
+# (tests/rules/test_rules_tick_cycle.py: re-sent ticks, samples twice in a row, ticks out of
+# order, a late older sample).
 
 
 # ----------------------------------------------------------------------------- singular situations

@@ -18,6 +18,8 @@ from sensor_msgs.msg import JointState
 
 from harness import Proc, Processes, TopicProbe, executable_path
 from mic_controller import topics
+from mic_controller.ros_runtime import descriptor_of
+from mic_controller.rules.node_config import SPEC
 from mic_controller.scenario import load_scenario
 from mic_msgs.msg import EffortCommand, MicState, ObjectReference, SimSensors
 
@@ -167,6 +169,32 @@ def test_a_bad_parameter_stops_mic_node_with_one_line_naming_it(
     assert message in err, err
     assert "Traceback" not in node.output()
     assert len(err.splitlines()) == 1, err
+
+
+def test_the_parameters_ros2_param_describe_shows_are_the_spec(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """What `ros2 param describe` reads (the describe_parameters service): every parameter of
+    the spec with its type, description, accepted values and range."""
+    node = start_mic_node(procs, "scenario:=paper_1dof")
+    assert node.wait_for_output("law mic", 30.0)
+    client = AsyncParameterClient(probe.node, "mic_node")
+    assert client.wait_for_services(timeout_sec=20.0)
+    future = client.describe_parameters(SPEC.names())
+    assert probe.spin_until(future.done, 10.0, [node])
+    described = {d.name: d for d in future.result().descriptors}
+    assert sorted(described) == sorted(SPEC.names())
+    for param in SPEC:
+        want, got = descriptor_of(param), described[param.name]
+        assert (got.type, got.description, got.additional_constraints) == (
+            want.type,
+            want.description,
+            want.additional_constraints,
+        ), param.name
+        assert [(r.from_value, r.to_value) for r in got.floating_point_range] == [
+            (r.from_value, r.to_value) for r in want.floating_point_range
+        ], param.name
+    assert "live-changeable" in described["object_k_p"].additional_constraints
 
 
 def test_mic_node_answers_each_consistent_sample_with_stamped_efforts_and_diagnostics(
@@ -322,28 +350,6 @@ def test_an_empty_joint_state_is_refused_and_the_node_lives_on(
         sim.publish()
     assert probe.spin_until(lambda: len(commands) >= 3, 20.0, [node])
     assert node.returncode is None
-
-
-def test_a_refused_sample_does_not_stall_the_tick_it_belongs_to(
-    procs: Processes, probe: TopicProbe
-) -> None:
-    """Lockstep: the wrench of one tick is refused (NaN); the tick still runs -- with the law
-    replaced by gravity compensation -- instead of waiting for a sample that never comes."""
-    states = probe.subscribe(topics.MIC_STATE, MicState)
-    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
-    node = start_mic_node(procs, "scenario:=paper_1dof")
-    sim = FakeSim(probe, "paper_1dof")
-    connect(probe, sim, node, commands)
-    tick = sim.publish(skip=(topics.ft_wrench("arm"),))
-    bad = WrenchStamped()
-    bad.header.frame_id = "world"
-    sim.stamp(bad, tick)
-    bad.wrench.force.x = float("nan")
-    sim.wrench["arm"].publish(bad)
-    assert probe.spin_until(lambda: any(stamp_ms(s) == tick for s in states), 20.0, [node])
-    answer = next(s for s in states if stamp_ms(s) == tick)
-    assert answer.status & MicState.STATUS_STALE_SENSORS
-    assert all(np.isfinite(answer.effort_commanded))
 
 
 def test_a_republished_tick_is_answered_again(procs: Processes, probe: TopicProbe) -> None:

@@ -67,29 +67,63 @@ def test_a_refused_sample_counts_as_arrived_and_its_tick_runs_stale() -> None:
 
 
 def test_a_re_sent_tick_is_answered_again_unchanged_and_not_computed_again() -> None:
-    rig = make_rig()
-    rig.feed(1)
-    rig.sample(JOINTS, 1)  # the bridge re-sends tick 1: it got no answer
-    rig.sample(JOINTS, 1)
-    assert rig.out.stamps == [1 * MS] and rig.out.again == 2
+    """A tick's whole set of samples again after it was answered (a lockstep bridge re-sends
+    a tick it got no answer for): its command is sent again, it is not computed again."""
+    rig = make_rig("dual_arm_box")
+    for tick in range(1, 51):
+        rig.feed(tick)
+        rig.feed(tick)
+    assert rig.out.stamps == [tick * MS for tick in range(1, 51)] and rig.out.again == 50
+
+
+def test_every_sample_twice_in_a_row_computes_each_tick_once_on_the_law() -> None:
+    """A repeat arriving before its tick is complete just replaces the sample."""
+    rig = make_rig("dual_arm_box")
+    for tick in range(1, 51):
+        for topic in rig.cycle.samples.latest:
+            rig.sample(topic, tick)
+            rig.sample(topic, tick)
+    assert rig.out.stamps == [tick * MS for tick in range(1, 51)]
+    assert not any(r.status & STATUS_STALE_SENSORS for _, r in rig.out.ticks)
+    assert rig.cycle.counters.ticks == 50
 
 
 def test_a_late_older_sample_is_dropped_counted_and_never_replaces_the_newer() -> None:
-    rig = make_rig()
-    rig.feed(5)
-    newer = rig.cycle.samples[ODOM].value
-    rig.sample(ODOM, 3)
-    rig.sample(ODOM, 4)
-    assert rig.cycle.samples[ODOM].value is newer and rig.cycle.samples[ODOM].stamp_ns == 5 * MS
-    assert rig.cycle.counters.out_of_order == 2
-    assert rig.log.count(f"{ODOM}: a sample stamped 0.003 s came after", "warning") == 1
+    """The odometry of tick k+1, then a late one of tick k (a second publisher, a replayed
+    bag), then the rest of tick k+1: the late one is dropped, counted and named once, and
+    tick k+1 runs at once on the law."""
+    rig = make_rig("dual_arm_box")
+    for k in (5, 15, 25):
+        rig.feed(k)
+        rig.sample(ODOM, k + 1)
+        newer = rig.cycle.samples[ODOM].value
+        rig.sample(ODOM, k)
+        assert rig.cycle.samples[ODOM].value is newer
+        rig.feed(k + 1, skip=(ODOM,))
+        stamp, result = rig.out.ticks[-1]
+        assert stamp == (k + 1) * MS and result.status == 0 and result.output is not None
+    assert rig.cycle.counters.out_of_order == 3
+    assert rig.log.count(f"{ODOM}: a sample stamped 0.005 s came after", "warning") == 1
+    assert rig.log.count(f"{ODOM}: a sample stamped", "warning") == 1
 
 
 def test_ticks_out_of_order_are_answered_only_when_newer_than_every_earlier_one() -> None:
-    rig = make_rig()
-    for tick in (1, 2, 4, 3, 5):
+    """400 ticks shuffled within windows of 5: exactly the ticks newer than every earlier one
+    are answered (commands never go back in time), never stale; then in order as before."""
+    rig = make_rig("dual_arm_box")
+    rng = np.random.default_rng(9)
+    order = [int(t) for w in range(1, 401, 5) for t in rng.permutation(np.arange(w, w + 5))]
+    expected, newest = [], 0
+    for tick in order:
+        if tick > newest:
+            expected.append(tick * MS)
+            newest = tick
         rig.feed(tick)
-    assert rig.out.stamps == [1 * MS, 2 * MS, 4 * MS, 5 * MS]
+    for tick in range(401, 411):
+        rig.feed(tick)
+        expected.append(tick * MS)
+    assert rig.out.stamps == expected
+    assert not any(r.status & STATUS_STALE_SENSORS for _, r in rig.out.ticks)
 
 
 def test_sensor_time_back_by_more_than_a_second_starts_over() -> None:

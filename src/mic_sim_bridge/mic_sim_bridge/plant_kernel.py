@@ -20,7 +20,7 @@ two arms, against ~40 us inside ``stepSimulation``). Here it is one numba functi
 - wall (``WALL``, 8): a point of the plane [m] (3), its outward unit normal (3), stiffness
   [N/m], damping [N s/m]; and the box's eight corners from its centre, body frame (8, 3).
 
-The formulas are those tests/test_plant_grasp.py and tests/test_plant_contact.py write out
+The formulas are those tests/plants/test_plant_grasp.py and tests/plants/test_plant_contact.py write out
 with numpy and scipy, and they hold the kernel to them.
 """
 

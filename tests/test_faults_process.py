@@ -21,6 +21,7 @@ from sensor_msgs.msg import JointState
 
 from harness import (
     MIC_RUN_PROGRESS,
+    REPO,
     Proc,
     Processes,
     TopicProbe,
@@ -424,6 +425,9 @@ def test_mic_run_refuses_an_unusable_out_path_with_one_line_and_status_2(
             ["--controller-tick", "timer"],
             "--controller-tick timer needs --realtime: lockstep steps on the answers",
         ),
+        (["--start-timeout", "0"], "--start-timeout must be > 0, got 0.0"),
+        (["--duration", "-1"], "--duration must be > 0, got -1.0"),
+        (["--law", "pid"], "argument --law: invalid choice: 'pid'"),
     ],
 )
 def test_mic_run_refuses_a_clock_period_or_tick_its_controller_cannot_run_on(
@@ -433,11 +437,68 @@ def test_mic_run_refuses_a_clock_period_or_tick_its_controller_cannot_run_on(
     on /clock, so only 1 will do there; below 1 is no period. ``--controller-tick timer``: in
     lockstep the bridge steps only on the answers to its sensors, so mic_node must tick on them.
 
-    Expected: mic_run starts nothing and exits with argparse's usage error (status 2) naming
-    the option, without a traceback."""
+    The same for a start timeout or a duration that is not positive, and a law there is not.
+
+    Expected: mic_run starts nothing and exits with a usage error (status 2): one line on
+    stderr naming the option, without a traceback."""
     out = tmp_path / "runs"
     run = procs.start([MIC_RUN, "--scenario", "paper_1dof", "--out", out, *args], name="mic_run")
     assert run.wait(timeout=60) == 2, run.output()
-    assert cause in run.stderr(), run.output()
+    err = run.stderr().strip()
+    assert err.startswith("mic_run: error: ") and cause in err, run.output()
+    assert len(err.splitlines()) == 1, err
     assert "Traceback" not in run.output()
     assert not out.exists(), "nothing was started"
+
+
+@pytest.mark.parametrize("case", ["unknown_name", "missing_file", "not_yaml", "bad_key"])
+def test_mic_run_refuses_a_bad_scenario_with_one_line_and_status_2(
+    procs: Processes, tmp_path: Path, case: str
+) -> None:
+    """``mic_run --scenario`` naming no known scenario, a file that does not exist, a file that
+    is not YAML, or a scenario file with a bad key.
+
+    Expected: mic_run starts nothing and exits with status 2 (bad configuration), one line on
+    stderr naming the scenario and the cause (the scenario loader's), without a traceback."""
+    from mic_controller.scenario import read_yaml  # noqa: PLC0415
+
+    not_yaml = tmp_path / "not_yaml.yaml"
+    not_yaml.write_text("name: [unclosed\n")
+    bad_key = tmp_path / "bad_key.yaml"
+    data = read_yaml((REPO / "config/scenarios/paper_1dof.yaml").read_text())
+    data["duration_s"] = "long"
+    bad_key.write_text(json.dumps(data))  # JSON is YAML
+    scenario, cause = {
+        "unknown_name": ("no_such_world", "unknown scenario 'no_such_world'"),
+        "missing_file": (str(tmp_path / "missing.yaml"), "does not exist"),
+        "not_yaml": (str(not_yaml), "not valid YAML"),
+        "bad_key": (str(bad_key), "duration_s"),
+    }[case]
+    out = tmp_path / "runs"
+    run = procs.start([MIC_RUN, "--scenario", scenario, "--out", out], name="mic_run")
+    assert run.wait(timeout=60) == 2, run.output()
+    err = run.stderr().strip()
+    assert len(err.splitlines()) == 1, err
+    assert err.startswith("mic_run: ") and cause in err, err
+    assert "Traceback" not in run.output()
+    assert not out.exists(), "nothing was started"
+    assert run.stdout() == ""
+
+
+def test_mic_run_that_cannot_connect_its_nodes_in_time_fails_with_status_1(
+    procs: Processes, tmp_path: Path
+) -> None:
+    """``--start-timeout`` too short for the nodes to connect (0.01 s: over before they are
+    up). Expected: mic_run stops the children it started and exits with status 1 (the run
+    failed), naming what did not happen in time, without a traceback."""
+    out = tmp_path / "runs"
+    run = procs.start(
+        [MIC_RUN, "--scenario", "paper_1dof", "--out", out, "--start-timeout", "0.01"],
+        name="mic_run",
+    )
+    assert run.wait(timeout=120) == 1, run.output()
+    assert "mic_run: mic_record did not subscribe to the simulator's topics in time" in (
+        run.stderr()
+    ), run.output()
+    assert "Traceback" not in run.output()
+    assert "mic_run: logs:" not in run.output(), "it failed before the run began"

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from mic_sim_bridge.mic_run import closing_timing
+from mic_sim_bridge.run_report import closing_timing
 
 
 def test_the_closing_line_takes_the_bridges_wall_time_and_factor(tmp_path: Path) -> None:

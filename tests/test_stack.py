@@ -247,9 +247,3 @@ def test_a_child_that_fails_stops_the_run_with_its_error(procs: Processes, tmp_p
     assert "mic_node exited with status 2" in err
     assert "m_des must be positive definite" in err
     assert "Traceback" not in proc.output()
-
-
-def test_mic_run_refuses_a_bad_scenario_with_one_line(procs: Processes, tmp_path: Path) -> None:
-    proc = procs.start([MIC_RUN, "--scenario", "no_such_world", "--out", tmp_path], name="mic_run")
-    assert proc.wait(timeout=60) == 1
-    assert "mic_run: unknown scenario 'no_such_world'" in proc.stderr()

@@ -6,8 +6,10 @@
 Prints a Markdown table with the runs side by side (or, with ``--json``, one JSON object
 for one run and a list for several: for 1-DOF runs the keys of the case study's
 ``--json``), writes PNGs with ``--plot``. A truncated run (killed recorder) is analysed
-with a warning saying how much was recovered. A file that is not MCAP, or is corrupt
-before its first message, gets a one-line error; the exit status is then 2.
+with a warning saying how much was recovered. A bad argument, a file that is not MCAP or is
+corrupt before its first message, or a ``--markdown`` / ``--plot`` that cannot be written
+gets a one-line error; the exit status is then 2 (the other runs are still reported). SIGINT
+(Ctrl-C) stops it with status 130. (Statuses: :mod:`mic_controller.exit_codes`.)
 """
 
 from __future__ import annotations
@@ -19,6 +21,7 @@ import sys
 from collections.abc import Sequence
 from pathlib import Path
 
+from mic_controller import exit_codes
 from mic_controller.analysis.mcap_reader import McapError
 from mic_controller.analysis.plots import write_plots
 from mic_controller.analysis.report import markdown_table, to_json
@@ -37,7 +40,7 @@ def _number(text: str) -> float:
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``mic_analyze``."""
-    p = argparse.ArgumentParser(
+    p = exit_codes.UsageParser(
         prog="mic_analyze",
         description="Analyse recorded MIC runs (MCAP): tracking, contact, internal force, "
         "estimator error, saturation, loop timing; Markdown, JSON, PNG.",
@@ -65,8 +68,17 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Analyse the runs; 0 when every one could be read, 2 otherwise."""
-    args = parser().parse_args(argv)
+    """Analyse the runs; the exit status: 0 when every one could be read and every output
+    written, 2 otherwise, 130 on SIGINT."""
+    try:
+        return analyze(parser().parse_args(argv))
+    except KeyboardInterrupt:
+        print("mic_analyze: interrupted", file=sys.stderr)
+        return exit_codes.INTERRUPTED
+
+
+def analyze(args: argparse.Namespace) -> int:
+    """What main does with the parsed command line."""
     if args.window is not None and not args.window[0] < args.window[1]:
         parser().error(f"argument --window: need A < B, got {args.window[0]:g} {args.window[1]:g}")
     options = AnalysisOptions(
@@ -75,13 +87,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         scenario=args.scenario,
     )
     results = []
-    status = 0
+    status = exit_codes.OK
     for path in args.runs:
         try:
             result = analyze_run(path, options)
         except McapError as exc:
             print(f"mic_analyze: error: {exc}", file=sys.stderr)
-            status = 2
+            status = exit_codes.USAGE
             continue
         except Exception as exc:  # a damaged file must not end in a traceback
             if os.environ.get("MIC_ANALYZE_DEBUG"):
@@ -90,23 +102,37 @@ def main(argv: Sequence[str] | None = None) -> int:
                 f"mic_analyze: error: {path}: cannot analyse ({type(exc).__name__}: {exc})",
                 file=sys.stderr,
             )
-            status = 2
+            status = exit_codes.USAGE
             continue
         if not result.report["complete"]:
             print(f"mic_analyze: warning: {result.report['recovered']['note']}", file=sys.stderr)
         results.append(result)
     if not results:
-        return 2
+        return exit_codes.USAGE
     reports = [r.report for r in results]
     table = markdown_table(reports)
     if args.markdown is not None:
-        args.markdown.parent.mkdir(parents=True, exist_ok=True)
-        args.markdown.write_text(table)
+        try:
+            args.markdown.parent.mkdir(parents=True, exist_ok=True)
+            args.markdown.write_text(table)
+        except OSError as exc:
+            print(f"mic_analyze: error: --markdown {args.markdown}: {_why(exc)}", file=sys.stderr)
+            status = exit_codes.USAGE
     print(to_json(reports) if args.json else table, end="\n" if args.json else "")
     if args.plot is not None:
-        for written in write_plots(results, args.plot):
-            print(f"mic_analyze: wrote {written}", file=sys.stderr)
+        try:
+            for written in write_plots(results, args.plot):
+                print(f"mic_analyze: wrote {written}", file=sys.stderr)
+        except OSError as exc:
+            print(f"mic_analyze: error: --plot {args.plot}: {_why(exc)}", file=sys.stderr)
+            status = exit_codes.USAGE
     return status
+
+
+def _why(exc: OSError) -> str:
+    """``cannot write /x/y: Permission denied``"""
+    where = f" {exc.filename}" if exc.filename else ""
+    return f"cannot write{where}: {exc.strerror or exc}"
 
 
 if __name__ == "__main__":

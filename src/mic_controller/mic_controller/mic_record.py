@@ -23,6 +23,7 @@ import rclpy.utilities
 from rclpy.executors import ExternalShutdownException
 from rclpy.task import Future
 
+from mic_controller import exit_codes
 from mic_controller.recording.mcap_writer import DEFAULT_CHUNK_SIZE
 from mic_controller.recording.recorder import Recorder, RecorderOptions
 from mic_controller.ros_runtime import (
@@ -41,7 +42,7 @@ def default_output() -> Path:
 
 def parser() -> argparse.ArgumentParser:
     """The command line of ``mic_record`` (ROS arguments are removed before parsing)."""
-    p = argparse.ArgumentParser(
+    p = exit_codes.UsageParser(
         prog="mic_record",
         description="Record topics to a rosbag2-compatible MCAP file (profile ros2, cdr).",
     )
@@ -82,13 +83,14 @@ def options_from(args: argparse.Namespace) -> RecorderOptions:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Record until SIGINT/SIGTERM; the exit status (0 after a signal, 2 on bad arguments)."""
+    """Record until SIGINT/SIGTERM; the exit status (0 after a signal, its normal end; 2 on a
+    bad argument or setting)."""
     full_argv = list(sys.argv if argv is None else argv)
     args = parser().parse_args(rclpy.utilities.remove_ros_args(full_argv)[1:])
     stop = init_ros(full_argv)
     executor = make_executor("events")
     node: Recorder | None = None
-    status = 0
+    status = exit_codes.OK
     never: Future = Future()  # spin_until_future_complete with a timeout: many events per call
     try:
         node = Recorder(options_from(args))
@@ -99,7 +101,7 @@ def main(argv: Sequence[str] | None = None) -> int:
             node.poll()
     except StartupError as exc:
         print(f"mic_record: {exc}", file=sys.stderr)
-        status = 2
+        status = exit_codes.USAGE
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

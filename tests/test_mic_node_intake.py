@@ -73,7 +73,7 @@ class IntakeNode(MicNode):
             store_whole(*args)
 
         cycle.tick = tick  # type: ignore[method-assign]
-        cycle.store_whole = counted  # type: ignore[method-assign]
+        cycle.store_whole = counted  # type: ignore[method-assign,assignment]
 
 
 @pytest.fixture(params=["fd1", "exact"])

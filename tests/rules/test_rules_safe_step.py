@@ -5,8 +5,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from rules_rig import Log, make_rig
 
+from helpers.rules_rig import Log, make_rig
 from mic_controller.core.laws import NonFiniteEffortError
 from mic_controller.rules import safe_step
 from mic_controller.rules.safe_step import SafeStep

@@ -5,12 +5,16 @@ rule; the process-level tests keep only the contract over DDS."""
 from __future__ import annotations
 
 import numpy as np
-from rules_rig import MS, make_rig
 
+from helpers.rules_rig import MS, make_rig
 from mic_controller import topics
 from mic_controller.core.trajectory import MinimumJerk
 from mic_controller.rules.safe_step import STATUS_STALE_SENSORS
-from mic_controller.rules.tick_cycle import GATE_PATIENCE_S
+from mic_controller.rules.tick_cycle import (
+    GATE_PATIENCE_S,
+    MISSING_ALL_PATIENCE_S,
+    MISSING_PATIENCE_S,
+)
 
 ODOM, JOINTS, CONTACT = topics.OBJECT_ODOM, topics.JOINT_STATES, topics.CONTACT_WRENCH
 
@@ -228,3 +232,31 @@ def test_a_burst_of_samples_holds_one_sample_per_input() -> None:
     for tick in range(1, 2001):
         rig.feed(tick)
     assert len(rig.cycle.samples.latest) == 4 and len(rig.out.ticks) == 2000
+
+
+def test_an_input_that_never_arrives_is_named_and_exact_says_what_to_use_instead() -> None:
+    """The exact estimator and no /sim/contact_wrench: lockstep would stall at tick 0 in
+    silence (the controller waits for the contact sample, the bridge for the command, and
+    sim time never reaches the stale-sensor timeout). A few seconds after the other inputs
+    began, each missing input is named once, and for the contact wrench the way out."""
+    rig = make_rig()
+    rig.feed(0, skip=(CONTACT,))
+    assert rig.out.stamps == []
+    rig.clock.now += MISSING_PATIENCE_S - 0.5
+    rig.cycle.check_liveness()
+    assert rig.log.count(CONTACT) == 0
+    rig.clock.now += 1.0
+    rig.cycle.check_liveness()
+    rig.cycle.check_liveness()
+    assert rig.log.count(f"{CONTACT}: no sample 4 s after the other inputs began", "warning") == 1
+    assert rig.log.count("estimator:=fd1") == 1
+    assert rig.log.count(f"{ODOM}: no sample") == rig.log.count(f"{JOINTS}: no sample 4") == 0
+
+
+def test_no_input_at_all_is_named_after_a_longer_wait() -> None:
+    rig = make_rig("dual_arm_box")
+    rig.clock.now += MISSING_ALL_PATIENCE_S + 1.0
+    rig.cycle.check_liveness()
+    rig.cycle.check_liveness()
+    assert rig.log.count("no sample on any input for 11 s", "warning") == 1
+    assert rig.log.count(topics.ft_wrench("left")) == 1

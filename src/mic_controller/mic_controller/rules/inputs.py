@@ -31,6 +31,7 @@ from mic_controller.rules.intake import (
     wrench_values,
 )
 from mic_controller.rules.tick_cycle import TickCycle
+from mic_controller.wire.fields import pose_fields, twist_fields, wrench_fields
 
 
 class Inputs:
@@ -147,12 +148,6 @@ class Inputs:
     def _sensor_readers(self, image: Any) -> tuple[list[Callable[[], object]], BundleReader]:
         """For a /sim/sensors image of an accepted layout: a reader per part, in take order,
         and the whole-image reader of :func:`.read_whole`."""
-        from mic_controller.wire import (  # noqa: PLC0415 (the field names; this module needs no ROS)
-            pose_fields,
-            twist_fields,
-            wrench_fields,
-        )
-
         accepted = self.decode_sensors(image.tobytes())  # its names, its order
         arms = list(accepted.arm_names)
         index = self.joints.index_of(accepted.joint_states.name)

@@ -21,6 +21,7 @@ from mic_controller.rules.safe_step import (
     STATUS_JACOBIAN_DAMPED,
     StepResult,
 )
+from mic_controller.wire.fields import pose_fields, twist_fields, vector3_fields, wrench_fields
 
 if TYPE_CHECKING:
     from mic_controller.core.laws import ObjectState
@@ -50,13 +51,6 @@ class StateImage:
     the rest (and of the fields a safe-output tick keeps)."""
 
     def __init__(self, image: WireImage, n_arms: int) -> None:
-        from mic_controller.wire import (  # noqa: PLC0415 (the field names; this module needs no ROS)
-            pose_fields,
-            twist_fields,
-            vector3_fields,
-            wrench_fields,
-        )
-
         self.image = im = image
         n = n_arms
         self.stamp = im.stamp()

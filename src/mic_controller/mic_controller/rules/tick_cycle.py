@@ -36,6 +36,11 @@ from mic_controller.rules.safe_step import SafeStep, StepResult
 from mic_controller.rules.samples import Counters, SampleStore
 
 GATE_PATIENCE_S = 5.0  # wait_for_subscriber: warn once when no command went out for this long
+# An input never received this long [s, wall] after another one first arrived is named in a
+# warning (a lockstep tick waits for it, and sim time cannot reach the stale-sensor timeout);
+# no input at all for MISSING_ALL_PATIENCE_S after the start, likewise.
+MISSING_PATIENCE_S = 3.0
+MISSING_ALL_PATIENCE_S = 10.0
 RESTART_BACKSTEP_NS = 1_000_000_000  # sensor time going back by more: a restarted stream
 
 
@@ -190,7 +195,8 @@ class TickCycle:
 
     def check_liveness(self) -> None:
         """Every 0.1 s of wall time: the gate's wait (a held sample ticks once the subscriber
-        listens; a warning after ``GATE_PATIENCE_S``), and silent joint states."""
+        listens; a warning after ``GATE_PATIENCE_S``), inputs that never arrived
+        (:meth:`check_missing`), and silent joint states."""
         gate = self.gate
         if not gate.open:
             if gate.ticks_on_samples():
@@ -206,6 +212,7 @@ class TickCycle:
                     f"and {topics.MIC_STATE} (parameter wait_for_subscriber; "
                     f"{self.outputs.waiting_for()})",
                 )
+        self.check_missing()
         joints = self.samples[topics.JOINT_STATES]
         if joints.received_wall < 0.0:
             return
@@ -214,6 +221,38 @@ class TickCycle:
             self.log.warning(
                 f"{topics.JOINT_STATES}: no sample for {silent:.2f} s: not commanding until it returns"
             )
+
+    def check_missing(self) -> None:
+        """Name each input that has not arrived (see ``MISSING_PATIENCE_S``), once."""
+        latest = self.samples.latest
+        arrived = [s.received_wall for s in latest.values() if s.received_wall >= 0.0]
+        now = self.clock()
+        if not arrived:
+            waited = now - self._started_wall
+            if waited > MISSING_ALL_PATIENCE_S:
+                self.once.warning(
+                    "missing:all",
+                    f"no sample on any input for {waited:.0f} s: waiting for {', '.join(latest)}",
+                )
+            return
+        waited = now - min(arrived)
+        if waited <= MISSING_PATIENCE_S:
+            return
+        for topic, s in latest.items():
+            if s.received_wall < 0.0 and s.refused_stamp_ns < 0:
+                advice = ""
+                if topic == topics.CONTACT_WRENCH:
+                    advice = (
+                        ": it is the simulator's ground truth, which the exact estimator reads; "
+                        "without it (a robot, or a bridge that does not publish it) choose an "
+                        "estimator that estimates the contact force (estimator:=fd1, for one)"
+                    )
+                self.once.warning(
+                    f"missing:{topic}",
+                    f"{topic}: no sample {waited:.0f} s after the other inputs began: the law "
+                    "cannot run without it (a lockstep bridge waits for the answer; otherwise "
+                    f"gravity compensation is sent){advice}",
+                )
 
     def tick(self, stamp: int) -> None:
         """The tick at sensor time ``stamp`` [ns]: the law (or the safe output), sent."""

@@ -352,6 +352,22 @@ def test_an_empty_joint_state_is_refused_and_the_node_lives_on(
     assert node.returncode is None
 
 
+def test_exact_without_the_contact_topic_is_named_instead_of_a_silent_stall(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """A bridge (or robot) without /sim/contact_wrench and the exact estimator: no tick can
+    run, and the log says which input is missing and what to use instead."""
+    node = start_mic_node(procs, "scenario:=paper_1dof", "estimator:=exact")
+    assert node.wait_for_output("law mic", 30.0)
+    sim = FakeSim(probe, "paper_1dof")
+    deadline = time.monotonic() + 30.0
+    while time.monotonic() < deadline and "no sample" not in node.output():
+        sim.publish(skip=(topics.CONTACT_WRENCH,))
+        probe.spin_until(lambda: False, 0.2)
+    assert node.wait_for_output("/sim/contact_wrench: no sample", 5.0), node.output()
+    assert "estimator:=fd1" in node.output()
+
+
 def test_a_republished_tick_is_answered_again(procs: Processes, probe: TopicProbe) -> None:
     """Lockstep start-up: the bridge re-sends tick 0 until a command arrives; an answer lost while
     the command topic was still being matched must not stall the run."""

@@ -138,17 +138,26 @@ def declare_spec(
     node: Node, spec: ParamSpec, defaults: dict[str, Any] | None = None
 ) -> dict[str, Any]:
     """Declare every parameter of ``spec`` on ``node`` (``defaults`` override the spec's, e.g.
-    with a scenario's values) and return their values, each checked by the spec. A value of
-    the wrong type or out of range raises StartupError naming the parameter in one line,
-    instead of rclpy's traceback."""
+    with a scenario's values) and return their values, each checked by the spec. An integer
+    given for a double (``-p rate:=500``) is taken as one. A value of the wrong type or out of
+    range raises StartupError naming the parameter in one line, instead of rclpy's traceback."""
+    overrides = getattr(node, "_parameter_overrides", {})
     values = {}
     for name, default in spec.defaults(defaults or {}).items():
         param = spec[name]
+        if name in overrides:
+            overrides[name] = _as_declared(param, overrides[name])
         declared = list(default) if param.kind == "doubles" else default
         try:
             value = node.declare_parameter(name, declared, descriptor_of(param)).value
         except Exception as exc:  # rclpy raises several types for a mistyped or out-of-range value
-            raise StartupError(f"{spec.node}: {_declare_failure(node, param, exc)}") from None
+            given = overrides.get(name)
+            try:
+                if given is not None:
+                    param.check(given.value)
+            except ParameterError as error:
+                raise StartupError(f"{spec.node}: {error}") from None
+            raise StartupError(f"{spec.node}: parameter '{name}': {exc}") from None
         try:
             values[name] = param.check(value)
         except ParameterError as exc:
@@ -156,40 +165,13 @@ def declare_spec(
     return values
 
 
-def _declare_failure(node: Node, param: Param, exc: Exception) -> str:
-    """Why rclpy refused the override of ``param``: the spec's own words when the value has
-    the right type (a range), else rclpy's (a type)."""
-    override = getattr(node, "_parameter_overrides", {}).get(param.name)
-    if override is not None:
-        try:
-            param.check(override.value)
-        except ParameterError as error:
-            if param.kind != "string" or isinstance(override.value, str):
-                return str(error)
-    return f"parameter '{param.name}': {exc}"
-
-
-def declare_checked(
-    node: Node, name: str, default: Any, description: str, minimum: float | None = None
-) -> Any:
-    """Declare parameter ``name`` of ``node``. A value of the wrong type, or one below
-    ``minimum`` (or not finite), raises StartupError naming it in one line, instead of
-    rclpy's traceback. An integer given for a float parameter is taken as a float."""
-    descriptor = ParameterDescriptor(description=description)
-    if minimum is not None and isinstance(default, float):
-        descriptor.floating_point_range = [
-            FloatingPointRange(from_value=float(minimum), to_value=1e12, step=0.0)
-        ]
-    who = node.get_name()
-    try:
-        value = node.declare_parameter(name, default, descriptor).value
-    except Exception as exc:  # rclpy raises several types for a mistyped or out-of-range value
-        raise StartupError(f"{who}: parameter '{name}': {exc}") from None
-    if isinstance(default, float) and isinstance(value, int):
-        value = float(value)
-    if minimum is not None and (not math.isfinite(value) or value < minimum):
-        raise StartupError(f"{who}: parameter '{name}' must be >= {minimum:g}, got {value!r}")
-    return value
+def _as_declared(param: Param, given: Parameter) -> Parameter:
+    """An override of integers for a double (or doubles) parameter, as doubles."""
+    if param.kind == "double" and given.type_ == Parameter.Type.INTEGER:
+        return Parameter(param.name, Parameter.Type.DOUBLE, float(given.value))
+    if param.kind == "doubles" and given.type_ == Parameter.Type.INTEGER_ARRAY:
+        return Parameter(param.name, Parameter.Type.DOUBLE_ARRAY, [float(v) for v in given.value])
+    return given
 
 
 def live_update(

@@ -428,11 +428,20 @@ def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
 @pytest.mark.parametrize(
     ("param", "message"),
     [
-        ("status_period_ticks:=abc", "parameter 'status_period_ticks': Trying to set parameter"),
+        (
+            "status_period_ticks:=abc",
+            "parameter 'status_period_ticks' must be an integer, got 'abc'",
+        ),
         ("mode:=7", "parameter 'mode': Trying to set parameter"),
         ("clock_period_ticks:=0", "parameter 'clock_period_ticks' must be >= 1, got 0"),
         ("mode:=fast", "parameter 'mode' must be lockstep or realtime, got 'fast'"),
         ("wait:=spin", "parameter 'wait' must be sleep or poll, got 'spin'"),
+        (
+            "executor:=multi",
+            "parameter 'executor' must be events or single (or empty), got 'multi'",
+        ),
+        ("watchdog_hold:=soft", "parameter 'watchdog_hold' must be damping or gravity (or empty)"),
+        ("start_after_command:=3", "parameter 'start_after_command' must be true or false, got 3"),
         ("wait:=poll executor:=events", "wait:=poll needs executor:=single"),
     ],
 )
@@ -445,6 +454,37 @@ def test_a_bad_parameter_stops_sim_node_with_one_line_naming_it(
     assert message in err, err
     assert "Traceback" not in sim.output()
     assert len(err.splitlines()) == 1, err
+
+
+def test_sim_node_describes_each_parameter_as_its_spec_says(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """What ``ros2 param describe`` shows of sim_node: for every parameter of the spec, its
+    type, description, accepted values in words and range, as declared from the spec."""
+    from rclpy.parameter_client import AsyncParameterClient  # noqa: PLC0415
+
+    from mic_controller.ros_runtime import descriptor_of  # noqa: PLC0415
+    from mic_sim_bridge.rules.bridge_config import SPEC  # noqa: PLC0415
+
+    sim = start_sim(procs, "paper_1dof")
+    client = AsyncParameterClient(probe.node, "sim_node")
+    assert probe.spin_until(client.services_are_ready, 30.0, [sim]), sim.output()[-2000:]
+    future = client.describe_parameters(SPEC.names())
+    assert probe.spin_until(future.done, 30.0, [sim]), sim.output()[-2000:]
+    described = {d.name: d for d in future.result().descriptors}
+    assert list(described) == SPEC.names()
+    for param in SPEC:
+        want, got = descriptor_of(param), described[param.name]
+        assert (got.type, got.description, got.additional_constraints, got.read_only) == (
+            want.type,
+            want.description,
+            want.additional_constraints,
+            want.read_only,
+        ), param.name
+        assert list(got.integer_range) == list(want.integer_range), param.name
+        assert list(got.floating_point_range) == list(want.floating_point_range), param.name
+    assert described["clock_period_ticks"].integer_range[0].from_value == 1
+    assert "read at start" in described["wait"].additional_constraints
 
 
 def test_an_unknown_scenario_name_is_refused(procs: Processes) -> None:

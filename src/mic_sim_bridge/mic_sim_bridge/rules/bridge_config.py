@@ -1,0 +1,237 @@
+"""sim_node's parameters (one declarative spec) and the configuration they make with the
+scenario file: the watchdog, the loop's mode and way of waiting, the start conditions.
+
+Every parameter is read at start (none is live). Empty strings and timeouts <= 0 mean the
+scenario's (or, for ``executor``, the one that suits ``wait``).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass, replace
+from typing import Any
+
+import numpy as np
+
+from mic_controller import topics
+from mic_controller.parameters import Param, ParameterError, ParamSpec
+from mic_controller.scenario import Scenario, WatchdogSpec
+
+SCENARIO = Param("scenario", "string", "", "scenario name (config/scenarios) or YAML path")
+SPEC = ParamSpec(
+    "sim_node",
+    (
+        SCENARIO,
+        Param(
+            "mode",
+            "string",
+            "lockstep",
+            "lockstep: each tick waits for the commands that answer its sensors (deterministic); "
+            "realtime: ticks on the wall clock at the control rate, the latest commands held",
+            choices=("lockstep", "realtime"),
+        ),
+        Param(
+            "command_timeout_s",
+            "double",
+            -1.0,
+            "watchdog timeout [s, wall]: no commands for longer holds the arms; <= 0: the "
+            "scenario's",
+        ),
+        Param(
+            "lockstep_timeout_s",
+            "double",
+            -1.0,
+            "watchdog timeout in lockstep [s, wall]; <= 0: the scenario's",
+        ),
+        Param(
+            "watchdog_hold",
+            "string",
+            "",
+            "how the watchdog holds the arms: damping (joint damping) or gravity (gravity "
+            "compensation plus damping); empty: the scenario's",
+            choices=("", "damping", "gravity"),
+        ),
+        Param(
+            "status_period_ticks",
+            "integer",
+            100,
+            "ticks between /sim/status messages",
+            minimum=1,
+        ),
+        Param(
+            "clock_period_ticks",
+            "integer",
+            1,
+            "ticks between /clock messages (1: every tick; lockstep controllers go by the "
+            "sensor stamps and need fewer)",
+            minimum=1,
+        ),
+        Param(
+            "max_ticks",
+            "integer",
+            0,
+            "stop after this many ticks (0: the scenario's duration)",
+            minimum=0,
+        ),
+        Param(
+            "wait",
+            "string",
+            "sleep",
+            "how the bridge waits for commands and for the next real-time tick: sleep (blocks "
+            "in the executor) or poll (takes the commands as they come without blocking, and "
+            "spins the executor for everything else every 2 ms: it keeps one core busy, so "
+            "that the next tick's work does not start on a core that went idle)",
+            choices=("sleep", "poll"),
+        ),
+        Param(
+            "executor",
+            "string",
+            "",
+            "the rclpy executor: events or single; empty: events with wait:=sleep, single "
+            "with wait:=poll",
+            choices=("", "events", "single"),
+        ),
+        Param(
+            "start_after_subscriber",
+            "string",
+            "",
+            "the first sensors wait until the node of this name (e.g. mic_record) subscribes "
+            "to /joint_states, the wrist wrenches, /object/odom and /sim/contact_wrench, and "
+            "each of those publishers has matched it: no tick goes by unrecorded, in real time "
+            "nor in lockstep (where the controller answers only what it was sent); empty: at once",
+        ),
+        Param(
+            "start_after_command",
+            "bool",
+            False,
+            "real time: the wall clock starts once a command has come (tick 0's sensors and "
+            "/clock re-sent meanwhile, as lockstep always does), so that a controller still "
+            "starting up does not leave the first seconds to the watchdog; false: at once",
+        ),
+        Param(
+            "separate_after_command",
+            "bool",
+            False,
+            "lockstep: send the separate sensor topics and /clock of a tick once its command "
+            "has come (or the watchdog stepped), not right after /sim/sensors: for a controller "
+            "that reads /sim/sensors alone, their delivery to the recorder then falls outside "
+            "the controller's compute. A controller on the separate topics would wait for them: "
+            "leave it false for one",
+        ),
+        Param(
+            "timing_report",
+            "string",
+            "",
+            "write the run's timing to this JSON file at the end: sensor-to-command time "
+            "(both modes), tick jitter percentiles and histogram (real-time mode); empty: none",
+        ),
+    ),
+)
+
+
+@dataclass(frozen=True)
+class BridgeConfig:
+    """What sim_node runs, made from its parameters and the scenario."""
+
+    scenario: Scenario  # its watchdog as the parameters override it
+    mode: str  # lockstep | realtime
+    polling: bool  # wait:=poll
+    executor: str  # events | single
+    status_period: int  # ticks between /sim/status messages
+    clock_period: int  # ticks between /clock messages
+    tick_limit: int  # the run ends after this many ticks
+    start_after_subscriber: str
+    start_after_command: bool
+    separate_after_command: bool  # in lockstep only: real time sends every topic at once
+    timing_report: str
+    period_ns: int  # the control period [ns]
+    watchdog_timeout_s: float  # of this mode [s, wall]
+
+    @property
+    def lockstep(self) -> bool:
+        return self.mode == "lockstep"
+
+
+def scenario_name(values: dict[str, Any]) -> str:
+    """The ``scenario`` parameter, which must be given."""
+    name: str = values[SCENARIO.name]
+    if not name:
+        raise ParameterError(
+            "parameter 'scenario' is required (a name such as paper_1dof, or a YAML path)"
+        )
+    return name
+
+
+def executor_kind(values: dict[str, Any]) -> str:
+    """The executor of ``executor`` and ``wait``; ParameterError when they do not go together."""
+    polling = values["wait"] == "poll"
+    kind: str = values["executor"] or ("single" if polling else "events")
+    if polling and kind == "events":
+        raise ParameterError(
+            "wait:=poll needs executor:=single (the events executor queues an "
+            "event for every message that polling takes past it)"
+        )
+    return kind
+
+
+def watchdog(scenario: WatchdogSpec, values: dict[str, Any]) -> WatchdogSpec:
+    """The scenario's watchdog with the parameters' overrides (a timeout > 0, a hold named)."""
+    if values["command_timeout_s"] > 0.0:
+        scenario = replace(scenario, command_timeout_s=values["command_timeout_s"])
+    if values["lockstep_timeout_s"] > 0.0:
+        scenario = replace(scenario, lockstep_timeout_s=values["lockstep_timeout_s"])
+    if values["watchdog_hold"]:
+        scenario = replace(scenario, hold=values["watchdog_hold"])
+    return scenario
+
+
+def configure(scenario: Scenario, values: dict[str, Any]) -> BridgeConfig:
+    """The configuration of parameter ``values`` (checked by :data:`SPEC`) on ``scenario``;
+    ParameterError when they do not go together."""
+    executor = executor_kind(values)
+    scenario = replace(scenario, watchdog=watchdog(scenario.watchdog, values))
+    rate = scenario.physics.control_rate_hz
+    lockstep = values["mode"] == "lockstep"
+    return BridgeConfig(
+        scenario=scenario,
+        mode=values["mode"],
+        polling=values["wait"] == "poll",
+        executor=executor,
+        status_period=values["status_period_ticks"],
+        clock_period=values["clock_period_ticks"],
+        tick_limit=values["max_ticks"] or round(scenario.duration_s * rate),
+        start_after_subscriber=values["start_after_subscriber"],
+        start_after_command=values["start_after_command"],
+        separate_after_command=values["separate_after_command"] and lockstep,
+        timing_report=values["timing_report"],
+        period_ns=round(1e9 / rate),
+        watchdog_timeout_s=scenario.watchdog.timeout_s(lockstep=lockstep),
+    )
+
+
+def command_arms(
+    scenario: Scenario, plant_limits: Sequence[Any] | None
+) -> list[tuple[str, list[str], Any]]:
+    """Each arm's (name, /joint_states names in command order, effort limits) for the
+    command book: the plant's limits when it has them, else the scenario's, else none (0)."""
+    arms = []
+    for i, arm in enumerate(scenario.arms):
+        if plant_limits is not None:
+            limits = plant_limits[i]
+        elif arm.effort_limits is not None:
+            limits = arm.effort_limits
+        else:
+            limits = np.zeros(len(arm.joints))
+        names = [topics.joint_state_name(arm.name, j) for j in arm.joints]
+        arms.append((arm.name, names, limits))
+    return arms
+
+
+def startup_line(config: BridgeConfig) -> str:
+    """The line the node logs once it is ready."""
+    s = config.scenario
+    return (
+        f"scenario {s.name} ({s.description}); mode {config.mode}; {len(s.arms)} arm(s); "
+        f"{s.physics.control_rate_hz:g} Hz x {s.physics.substeps} substeps; watchdog "
+        f"{config.watchdog_timeout_s:g} s -> {s.watchdog.hold} hold"
+    )

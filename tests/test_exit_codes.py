@@ -88,6 +88,19 @@ def test_mic_analyze_interrupted_exits_130_without_a_traceback(
     assert capsys.readouterr().err == "mic_analyze: interrupted\n"
 
 
+def test_the_case_study_interrupted_exits_130_without_a_traceback(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from mic_controller.case_study import command_line  # noqa: PLC0415
+
+    def interrupted(*_args: object, **_kwargs: object) -> None:
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(command_line, "simulate", interrupted)
+    assert command_line.main(["--duration", "1"]) == exit_codes.INTERRUPTED
+    assert capsys.readouterr().err == "python -m mic_controller.case_study: interrupted\n"
+
+
 def test_mic_record_refuses_a_bad_argument_with_one_line_and_status_2(
     capsys: pytest.CaptureFixture[str],
 ) -> None:

@@ -9,7 +9,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
-import typing
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,7 @@ from mic_controller.case_study.simulation import Run, simulate
 from mic_controller.case_study.study import CaseStudy, Gains
 from mic_controller.core.estimator import EstimatorMode
 from mic_controller.core.laws import Law
+from mic_controller.exit_codes import INTERRUPTED, UsageParser
 
 # The estimators --plot-estimators runs beside the loop (Eq. 20-21 and the alternatives).
 OBSERVED_MODES = (
@@ -69,16 +70,9 @@ def _laws(text: str) -> list[Law]:
     return laws
 
 
-class _Parser(argparse.ArgumentParser):
-    """argparse, but a bad argument is one line on stderr (no usage block), exit status 2."""
-
-    def error(self, message: str) -> typing.NoReturn:
-        self.exit(2, f"{self.prog}: error: {message} (see --help)\n")
-
-
 def parser() -> argparse.ArgumentParser:
     """The command line of ``python -m mic_controller.case_study``."""
-    p = _Parser(
+    p = UsageParser(
         prog="python -m mic_controller.case_study",
         description="The paper's Sec. IV case study (1-DOF arm, flexible end-effector and object, "
         "wall) closed with the core's MIC/OIC laws; prints its metrics.",
@@ -183,7 +177,16 @@ def _format_eig(e: complex) -> str:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point; returns the exit status (argparse exits 2 on a bad argument)."""
+    """Entry point; returns the exit status (:mod:`mic_controller.exit_codes`: a bad argument
+    exits USAGE, a SIGINT returns INTERRUPTED)."""
+    try:
+        return _main(argv)
+    except KeyboardInterrupt:
+        print("python -m mic_controller.case_study: interrupted", file=sys.stderr)
+        return INTERRUPTED
+
+
+def _main(argv: Sequence[str] | None) -> int:
     p = parser()
     args = p.parse_args(argv)
     if args.window is not None:

@@ -242,7 +242,7 @@ def test_a_child_that_fails_stops_the_run_with_its_error(procs: Processes, tmp_p
 
     bad.write_text(yaml.safe_dump(data))
     proc = procs.start([MIC_RUN, "--scenario", bad, "--out", tmp_path / "runs"], name="mic_run")
-    assert proc.wait(timeout=120) == 1, proc.output()
+    assert proc.wait(timeout=120) == 2, proc.output()  # the configuration is at fault
     err = proc.stderr()
     assert "mic_node exited with status 2" in err
     assert "m_des must be positive definite" in err

@@ -7,7 +7,7 @@ its own (what they run and where: :mod:`mic_sim_bridge.run_plan`; how they are s
 stopped: :mod:`mic_sim_bridge.supervisor`), shows progress in sim time, stops them cleanly
 when the scenario's duration has been simulated, and prints where the MCAP file is and the
 run's headline metrics (from ``mic_analyze``). A child that fails stops the others; its error
-is shown and mic_run exits 1. When it is mic_node, the simulator and the recorder are given
+is shown and mic_run exits 1 (2 when it refused its configuration). When it is mic_node, the simulator and the recorder are given
 time first to show its watchdog taking over (it holds the arms), which the recording keeps.
 Ctrl-C (SIGINT) or SIGTERM stops everything cleanly, keeps the recording and exits 130. A bad
 option, scenario or ``--out`` is refused with one line and status 2, before anything starts.
@@ -28,6 +28,7 @@ from typing import Any
 from mic_controller import exit_codes, topics
 from mic_controller.scenario import ESTIMATORS, LAWS
 from mic_sim_bridge import run_plan, run_report, supervisor
+from mic_sim_bridge.run_errors import ChildFailedError, ChildRefusedError, RunError, refused
 from mic_sim_bridge.run_plan import RunPlan, UsageError
 from mic_sim_bridge.supervisor import Child, Supervisor, SupervisorError, executable
 
@@ -35,14 +36,6 @@ DOMAIN_RANGE = (120, 230)  # ROS_DOMAIN_IDs mic_run picks from (tests use 20-99)
 # After mic_node died: how long the simulator's watchdog may take to report (on /sim/status)
 # that it holds the arms, beyond its own command timeout, before mic_run stops it anyway.
 WATCHDOG_REPORT_GRACE_S = 5.0
-
-
-class RunError(Exception):
-    """The run failed (exit status 1); the message is for the user (one or a few lines)."""
-
-
-class ChildFailedError(RunError):
-    """A child exited while the run was going on."""
 
 
 def parser() -> argparse.ArgumentParser:
@@ -166,6 +159,7 @@ class LiveRun:
                 return
             failed = self.sup.first_dead()
             if failed is not None:
+                refused(failed)
                 raise RunError(f"{failed.describe_exit()} while starting:\n{failed.tail()}")
             time.sleep(0.05)
         if not self.stop["now"]:
@@ -241,6 +235,7 @@ class LiveRun:
             failed = self.sup.first_dead()
             if failed is not None:
                 progress.done()
+                refused(failed)
                 raise ChildFailedError(self.child_failure(failed, sim_started is not None))
             status = self.latest.get("status")
             if status is None or status.tick == 0:  # not started: the start deadline holds
@@ -337,7 +332,7 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGTERM, request_stop)
     try:
         return execute(options, stop)
-    except UsageError as exc:
+    except (UsageError, ChildRefusedError) as exc:
         print(f"mic_run: {exc}", file=sys.stderr)
         return exit_codes.USAGE
     except (RunError, SupervisorError) as exc:

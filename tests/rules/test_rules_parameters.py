@@ -8,7 +8,7 @@ from typing import Any
 import pytest
 
 from mic_controller.parameters import Param, ParameterError, ParamSpec
-from mic_controller.rules.node_config import SPEC, configure, scenario_defaults
+from mic_controller.rules.node_config import SPEC, configure, overridden, scenario_defaults
 from mic_controller.scenario import load_scenario
 
 WRONG_TYPE: dict[str, Any] = {
@@ -94,3 +94,14 @@ def test_parameters_that_do_not_fit_the_scenario_are_refused_naming_them() -> No
     values = SPEC.defaults({**scenario_defaults(scenario), "object_k_p": [-5.0] + [1.0] * 5})
     with pytest.raises(ParameterError, match=r"parameters 'object_\*': .*k_p"):
         configure(scenario, SPEC.check(values))
+
+
+def test_a_parameter_that_differs_from_its_scenario_key_is_said_to_win() -> None:
+    scenario = load_scenario("paper_1dof")
+    values = SPEC.check(SPEC.defaults(scenario_defaults(scenario)))
+    assert overridden(scenario, values) == []
+    values |= {"law": "oic", "object_k_p": (400.0, 400.0, 400.0, 1.0, 1.0, 1.0)}
+    lines = overridden(scenario, values)
+    assert lines[0] == "parameter law = 'oic' overrides the scenario's controller.law = 'mic'"
+    assert lines[1].startswith("parameter object_k_p = (400.0, 400.0, 400.0, 1.0, 1.0, 1.0)")
+    assert "controller.object_gains.k_p" in lines[1] and len(lines) == 2

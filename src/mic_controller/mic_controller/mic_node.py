@@ -51,6 +51,7 @@ from mic_controller.rules.node_config import (
     SPEC,
     changed_gains,
     configure,
+    overridden,
     scenario_defaults,
 )
 from mic_controller.rules.outgoing import CommandImage, StateImage
@@ -96,6 +97,8 @@ class MicNode(Node):
         except ValueError as exc:
             raise StartupError(f"mic_node: cannot build the controller: {exc}") from None
         self.config, self.controller = config, controller
+        for line in overridden(scenario, values):
+            self.get_logger().info(line)
         self.arm_names = list(config.cycle.arm_names)
         self.all_joints = config.joints
         self.cycle = TickCycle(config.cycle, controller, trajectory, self, self.get_logger())

@@ -126,6 +126,31 @@ def scenario_defaults(scenario: Scenario) -> dict[str, Any]:
     return defaults
 
 
+SCENARIO_KEYS = {
+    "law": "controller.law",
+    "estimator": "controller.estimator",
+    "estimator_filter_hz": "controller.estimator_filter_hz",
+    "control_rate_hz": "physics.control_rate_hz",
+    **{
+        f"{prefix}_{name}": f"controller.{prefix}_gains.{name}"
+        for prefix in GAIN_PREFIXES
+        for name in GAIN_NAMES
+    },
+}
+
+
+def overridden(scenario: Scenario, values: dict[str, Any]) -> list[str]:
+    """For each parameter set to another value than the scenario's key of the same meaning:
+    a line saying that the parameter wins (the node logs them)."""
+    defaults = scenario_defaults(scenario)
+    lines = []
+    for name, key in SCENARIO_KEYS.items():
+        given, own = values[name], defaults[name]
+        if (list(given) if isinstance(given, tuple) else given) != own:
+            lines.append(f"parameter {name} = {given!r} overrides the scenario's {key} = {own!r}")
+    return lines
+
+
 def gains(prefix: str, values: dict[str, Any]) -> ImpedanceGains:
     """The impedance of ``prefix`` (object or ee) from ``values`` of its three parameters;
     ParameterError naming them when they do not make one."""

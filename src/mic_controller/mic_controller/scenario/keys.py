@@ -3,6 +3,10 @@ every problem is one :class:`ScenarioError` line naming the file, the key path a
 (``paper_1dof.yaml: arms[0].initial_q: expected 1 numbers, got 2``). A mapping's keys that no
 reader asked for are refused as unknown (:func:`with_node`).
 
+A key that an override set (``world:`` or ``--set``, :mod:`mic_controller.scenario.overrides`)
+is named as the override wrote it: its mapping is a :class:`Tracked` dict that keeps each such
+key's :class:`Origin` (``world.object.mass``, ``--set arms.right.initial_q``).
+
 The units are the schema's (:mod:`mic_controller.scenario.schema`); nothing here knows them.
 """
 
@@ -10,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping, Sequence
-from typing import Any, TypeVar
+from typing import Any, NamedTuple, TypeVar
 
 import numpy as np
 
@@ -19,6 +23,27 @@ T = TypeVar("T")
 
 class ScenarioError(ValueError):
     """A scenario file that cannot be used; the message names the file, key and problem."""
+
+
+class Origin(NamedTuple):
+    """Where an override set a key: ``where`` is the key itself in the override's words
+    (``world.obstacle``), ``label`` the whole override that set it (``world.obstacle.type``)."""
+
+    where: str
+    label: str
+
+
+class Tracked(dict[str, Any]):
+    """A scenario mapping that remembers which of its keys an override set (``origins``)."""
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.origins: dict[str, Origin] = {}
+
+
+def origin_of(data: Any, key: str) -> Origin | None:
+    """The :class:`Origin` of ``data[key]`` if an override set it, else None."""
+    return data.origins.get(key) if isinstance(data, Tracked) else None
 
 
 class Node:
@@ -33,6 +58,9 @@ class Node:
         self._used: set[str] = set()
 
     def key(self, name: str) -> str:
+        origin = origin_of(self.data, name)
+        if origin is not None:
+            return origin.where
         return f"{self.path}.{name}" if self.path else name
 
     def fail(self, message: str, key: str | None = None) -> None:
@@ -141,9 +169,13 @@ class Node:
         return [str(v) for v in value]
 
     def check_unknown(self) -> None:
-        unknown = sorted(set(self.data) - self._used)
+        unknown = sorted(set(self.data) - self._used, key=str)
+        for name in unknown:
+            origin = origin_of(self.data, name)
+            if origin is not None:  # named as the override wrote it
+                raise ScenarioError(f"{self.source}: {origin.label}: unknown key {name}")
         if unknown:
-            self.fail(f"unknown key(s) {', '.join(unknown)}")
+            self.fail(f"unknown key(s) {', '.join(map(str, unknown))}")
 
 
 def with_node(node: Node, build: Callable[[Node], T]) -> T:

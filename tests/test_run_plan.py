@@ -9,7 +9,7 @@ from pathlib import Path
 
 import pytest
 
-from mic_controller.scenario import Scenario, load_scenario
+from mic_controller.scenario import Scenario, ScenarioViews, load_scenario
 from mic_sim_bridge import mic_run
 from mic_sim_bridge.run_plan import (
     ChildPlan,
@@ -24,6 +24,13 @@ from mic_sim_bridge.run_plan import (
 
 PAPER = load_scenario("paper_1dof")
 DUAL = load_scenario("dual_arm_box")
+
+
+def views(scenario: Scenario) -> ScenarioViews:
+    """A scenario's views without overrides: the controller's and the world's alike."""
+    return ScenarioViews(scenario, scenario, ())
+
+
 CPUS = (0, 1)
 
 
@@ -34,7 +41,7 @@ def locate(package: str, name: str) -> Path:
 def plan(*argv: str, scenario: Scenario = PAPER, cpus: tuple[int, ...] = CPUS) -> RunPlan:
     """The plan of ``mic_run --scenario <scenario> --out /runs <argv>`` on ROS domain 123."""
     options = mic_run.parse_args(["--scenario", scenario.name, "--out", "/runs", *argv])
-    return plan_run(options, scenario, 123, cpus, locate)
+    return plan_run(options, views(scenario), 123, cpus, locate)
 
 
 def params(child: ChildPlan) -> dict[str, str]:
@@ -48,7 +55,11 @@ def params(child: ChildPlan) -> dict[str, str]:
 def test_the_default_lockstep_run_in_full() -> None:
     p = plan()
     run_dir = Path("/runs/paper_1dof_mic")
-    source = str(PAPER.source)
+    controller, world = (
+        run_dir / "paper_1dof_mic.controller.yaml",
+        run_dir / "paper_1dof_mic.world.yaml",
+    )
+    assert tuple(p.effective) == (controller, world)
     assert [c.name for c in p.children] == ["mic_record", "sim_node", "mic_node"]  # start order
     assert p.stop_order == ("mic_node", "sim_node", "mic_record")
     assert (p.name, p.law, p.duration_s, p.ticks) == ("paper_1dof_mic", "mic", 10.0, 10000)
@@ -60,13 +71,14 @@ def test_the_default_lockstep_run_in_full() -> None:
         str(run_dir / "paper_1dof_mic.mcap"),
         "--scenario",
         "paper_1dof",
+        *("--controller-scenario", str(controller), "--world-scenario", str(world)),
         "--exclude",
         "^/sim/sensors$",
     )
     assert p.child("sim_node").argv == (
         "/opt/mic_sim_bridge/sim_node",
         "--ros-args",
-        *("-p", f"scenario:={source}"),
+        *("-p", f"scenario:={world}"),
         *("-p", "mode:=lockstep"),
         *("-p", "max_ticks:=10000"),
         *("-p", "status_period_ticks:=100"),
@@ -80,7 +92,7 @@ def test_the_default_lockstep_run_in_full() -> None:
     assert p.child("mic_node").argv == (
         "/opt/mic_controller/mic_node",
         "--ros-args",
-        *("-p", f"scenario:={source}"),
+        *("-p", f"scenario:={controller}"),
         *("-p", "law:=mic"),
         *("-p", "use_sim_time:=true"),
         *("-p", "publish_per_arm:=false"),
@@ -277,7 +289,7 @@ def test_an_unknown_or_broken_scenario_is_a_usage_error(tmp_path: Path) -> None:
 
 def test_prepare_out_dir_creates_the_run_directory_or_says_why_not(tmp_path: Path) -> None:
     def planned(out: Path) -> RunPlan:
-        return plan_run(Options(scenario="paper_1dof", out=out), PAPER, 1, CPUS, locate)
+        return plan_run(Options(scenario="paper_1dof", out=out), views(PAPER), 1, CPUS, locate)
 
     fine = planned(tmp_path / "runs")
     prepare_out_dir(fine)
@@ -290,3 +302,26 @@ def test_prepare_out_dir_creates_the_run_directory_or_says_why_not(tmp_path: Pat
     with pytest.raises(UsageError, match=r"paper_1dof_mic\.mcap is a directory, not a recording"):
         prepare_out_dir(fine)
     assert blocker.read_text() == "keep me"
+
+
+def test_set_overrides_reach_each_node_through_its_effective_file(tmp_path: Path) -> None:
+    """--set world.object.mass=2.6: the world's file has it, the controller's does not; each
+    node is started on its own file, and the recorder stores both."""
+    options = mic_run.parse_args(
+        ["--scenario", "dual_arm_box", "--out", str(tmp_path), "--set", "world.object.mass=2.6"]
+    )
+    assert options.overrides == ("world.object.mass=2.6",)
+    p = plan_run(options, load(options), 1, CPUS, locate)
+    prepare_out_dir(p)
+    assert params(p.child("sim_node"))["scenario"] == str(p.effective.world)
+    assert params(p.child("mic_node"))["scenario"] == str(p.effective.controller)
+    assert load_scenario(p.effective.world).object.mass == 2.6
+    assert load_scenario(p.effective.controller).object.mass == DUAL.object.mass
+    assert p.scenario.object.mass == 2.6  # the world's: the run's duration, rate and watchdog
+
+
+def test_a_bad_override_is_a_usage_error_naming_the_key() -> None:
+    with pytest.raises(UsageError, match=r"world\.objekt"):
+        load(Options(scenario="dual_arm_box", overrides=("world.objekt.mass=2.6",)))
+    with pytest.raises(UsageError, match="KEY=VALUE"):
+        load(Options(scenario="dual_arm_box", overrides=("nothing",)))

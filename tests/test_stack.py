@@ -167,6 +167,24 @@ def test_dual_arm_mic_carries_the_box_into_the_wall_and_holds_a_steady_contact(
     assert run["timing"]["missed_ticks"] == 0
 
 
+def test_a_heavier_box_than_the_controller_believes_is_recorded_and_mic_holds_it(
+    procs: Processes, tmp_path: Path
+) -> None:
+    """--set world.object.mass=2.6 on dual_arm_box: the simulator's box weighs 2.6 kg, the
+    controller's model 2.0 kg. Both views are in the run folder and in the recording
+    (mic_analyze reports where they differ), and MIC still holds a steady contact."""
+    run = mic_run(procs, tmp_path, "dual_arm_box", "mic", "--set", "world.object.mass=2.6")
+    assert run["model_vs_world"]["differences"] == {
+        "object.mass": {"controller": 2.0, "world": 2.6}
+    }
+    files = run["model_vs_world"]["files"]
+    assert files["world"].endswith("dual_arm_box_mic.world.yaml")
+    assert (tmp_path / "dual_arm_box_mic" / "dual_arm_box_mic.controller.yaml").is_file()
+    assert run["saturation"]["ticks_saturated"] == 0
+    assert run["contact"]["fc_pp_n"] < 1.0
+    assert 20.0 < run["contact"]["fc_steady_n"] < 40.0
+
+
 def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
     dual_runs: dict[str, dict[str, Any]],
 ) -> None:

@@ -49,6 +49,14 @@ def parser() -> argparse.ArgumentParser:
     p.add_argument("topics", nargs="*", help="topics to record (default: all, as they appear)")
     p.add_argument("-o", "--output", type=Path, default=None, help="MCAP file to write")
     p.add_argument("--scenario", default="", help="scenario name, stored in the mic_run metadata")
+    for view in ("controller", "world"):
+        p.add_argument(
+            f"--{view}-scenario",
+            type=Path,
+            default=None,
+            help=f"the {view}'s effective scenario file (mic_run writes it), stored whole in "
+            f"the recording's metadata (record mic_scenario_{view})",
+        )
     p.add_argument(
         "--compression", choices=["none", "zstd", "lz4"], default="none", help="chunk compression"
     )
@@ -75,6 +83,14 @@ def options_from(args: argparse.Namespace) -> RecorderOptions:
         exclude=args.exclude,
         include_hidden=args.include_hidden,
         scenario=args.scenario,
+        scenario_files=tuple(
+            (view, path)
+            for view, path in (
+                ("controller", args.controller_scenario),
+                ("world", args.world_scenario),
+            )
+            if path is not None
+        ),
         chunk_size=args.chunk_size,
         max_chunk_age_s=args.max_chunk_age,
         compression="" if args.compression == "none" else args.compression,

@@ -18,7 +18,7 @@ import numpy as np
 
 from mic_controller import factory
 from mic_controller.core.laws import ArmState, ControllerInput, ObjectState
-from mic_controller.scenario import Scenario, load_scenario
+from mic_controller.scenario import Scenario, load_views
 from mic_sim_bridge.plants import make_plant
 
 
@@ -47,9 +47,11 @@ def run(
     law: str | None = None,
     duration: float | None = None,
     estimator: str | None = None,
+    world: Scenario | None = None,
 ) -> InProcessRun:
-    """Close the loop for ``duration`` [s] of sim time (default: the scenario's)."""
-    plant = make_plant(scenario)
+    """Close the loop for ``duration`` [s] of sim time (default: the scenario's): the
+    controller of ``scenario`` on the plant of ``world`` (default: the same scenario)."""
+    plant = make_plant(world or scenario)
     controller = factory.controller(scenario, law, estimator)
     trajectory = factory.trajectory(scenario.trajectory)
     dt = scenario.physics.control_period_s
@@ -89,8 +91,9 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--estimator", default=None)
     parser.add_argument("--duration", type=float, default=None)
     args = parser.parse_args(argv)
-    scenario = load_scenario(args.scenario)
-    result = run(scenario, args.law, args.duration, args.estimator)
+    views = load_views(args.scenario)
+    scenario = views.controller
+    result = run(scenario, args.law, args.duration, args.estimator, views.world)
     a = result.arrays()
     sim_s = len(a["t"]) * scenario.physics.control_period_s
     force = np.linalg.norm(a["contact"][:, :3], axis=1)

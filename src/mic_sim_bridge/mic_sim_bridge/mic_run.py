@@ -48,6 +48,16 @@ def parser() -> argparse.ArgumentParser:
     add("--duration", type=float, help="sim time to run [s] (default: the scenario's)")
     add("--out", type=Path, default=Path("runs"), help="directory for the run (default: runs/)")
     add("--name", default=None, help="run name (default: <scenario>_<law>)")
+    add(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override a scenario key (repeatable; dotted, list items by name or index, the "
+        "value in YAML): world.object.mass=2.6 changes the simulated world only, "
+        "controller.estimator=fd1 the controller; see config/scenarios/README.md",
+    )
     add("--realtime", action="store_true", help="step on the wall clock instead of lockstep")
     add("--no-analyze", action="store_true", help="do not run mic_analyze at the end")
     add("--start-timeout", type=float, default=60.0, help="wall seconds for the nodes to connect")
@@ -115,6 +125,7 @@ def parse_args(argv: list[str] | None) -> run_plan.Options:
     p = parser()
     ns = vars(p.parse_args(argv))
     ns["analyze"] = not ns.pop("no_analyze")
+    ns["overrides"] = tuple(ns["overrides"])
     try:
         return run_plan.resolve(run_plan.Options(**ns))
     except UsageError as exc:
@@ -264,9 +275,9 @@ class LiveRun:
 
 
 def execute(options: run_plan.Options, stop: dict[str, bool]) -> int:
-    scenario = run_plan.load(options)
+    views = run_plan.load(options)
     with supervisor.private_domain(*DOMAIN_RANGE) as domain:
-        plan = run_plan.plan_run(options, scenario, domain, os.sched_getaffinity(0), executable)
+        plan = run_plan.plan_run(options, views, domain, os.sched_getaffinity(0), executable)
         run_plan.prepare_out_dir(plan)
         mcap, out_dir = plan.mcap, plan.out_dir
         if mcap.exists():

@@ -15,7 +15,14 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 
 from mic_controller import topics
-from mic_controller.scenario import Scenario, ScenarioError, load_scenario
+from mic_controller.scenario import (
+    EffectiveFiles,
+    Scenario,
+    ScenarioError,
+    ScenarioViews,
+    load_views,
+    write_effective,
+)
 
 # Lockstep: /clock every this many ticks (mic_node ticks on the sensor stamps there).
 LOCKSTEP_CLOCK_EVERY = 10
@@ -63,6 +70,7 @@ class Options:
     event_threads: str = "batch"
     clock_every: int | None = None
     separate_topics: str = "with-sensors"
+    overrides: tuple[str, ...] = ()  # --set KEY=VALUE, in order
 
 
 def resolve(options: Options) -> Options:
@@ -105,10 +113,12 @@ def resolve(options: Options) -> Options:
     )
 
 
-def load(options: Options) -> Scenario:
-    """The scenario of ``options``; UsageError (its one line) when it cannot be loaded."""
+def load(options: Options) -> ScenarioViews:
+    """Both views of the scenario of ``options`` (the controller's model and the simulated
+    world), its ``--set`` overrides applied; UsageError (its one line) when they cannot be
+    loaded."""
     try:
-        return load_scenario(options.scenario)
+        return load_views(options.scenario, options.overrides)
     except ScenarioError as exc:
         raise UsageError(str(exc)) from None
 
@@ -130,7 +140,8 @@ class ChildPlan:
 @dataclass(frozen=True)
 class RunPlan:
     options: Options  # resolved
-    scenario: Scenario
+    views: ScenarioViews  # the controller's model and the world
+    effective: EffectiveFiles  # the scenario file each node runs on, in the run's folder
     law: str
     duration_s: float
     ticks: int
@@ -143,6 +154,11 @@ class RunPlan:
     recorded_first: tuple[str, ...]  # the topics mic_record must subscribe to first
     analysis: tuple[str, ...]  # mic_analyze's command line on the recording; () for none
     stop_order: tuple[str, ...] = STOP_ORDER
+
+    @property
+    def scenario(self) -> Scenario:
+        """The simulated world (its duration, rate and watchdog are the run's)."""
+        return self.views.world
 
     def child(self, name: str) -> ChildPlan:
         return next(c for c in self.children if c.name == name)
@@ -187,22 +203,24 @@ def _flag(value: bool) -> str:
 
 def plan_run(
     options: Options,
-    scenario: Scenario,
+    views: ScenarioViews,
     domain: int,
     cpus: Iterable[int],
     locate: Callable[[str, str], Path],
 ) -> RunPlan:
-    """The run ``options`` ask for on ``scenario``, its children on ROS domain ``domain`` and
-    the CPUs ``cpus``; ``locate(package, name)`` is the executable ``ros2 run`` would start."""
+    """The run ``options`` ask for on the scenario ``views``, its children on ROS domain
+    ``domain`` and the CPUs ``cpus``; ``locate(package, name)`` is the executable ``ros2 run``
+    would start. sim_node runs on the world's effective file, mic_node on the controller's."""
     options = resolve(options)
-    law = options.law or scenario.controller.law
+    scenario = views.world
+    law = options.law or views.controller.controller.law
     duration = options.duration or scenario.duration_s
     ticks = round(duration * scenario.physics.control_rate_hz)
-    name = run_name(options, scenario)
+    name = run_name(options, views.controller)
     out_dir = options.out / name
     mcap = out_dir / f"{name}.mcap"
     timing_report = out_dir / "sim_timing.json"
-    scenario_file = str(scenario.source)
+    effective = EffectiveFiles(out_dir / f"{name}.controller.yaml", out_dir / f"{name}.world.yaml")
     realtime = options.realtime
     record = (
         str(locate("mic_controller", "mic_record")),
@@ -210,13 +228,17 @@ def plan_run(
         str(mcap),
         "--scenario",
         scenario.name,
+        "--controller-scenario",
+        str(effective.controller),
+        "--world-scenario",
+        str(effective.world),
         # /sim/sensors repeats the separate sensor topics (recorded) tick by tick. (With
         # --separate-topics after-command the recording's latency comes from /sim/status.)
         "--exclude",
         f"^{topics.SIM_SENSORS}$",
     )
     sim_params = {
-        "scenario": scenario_file,
+        "scenario": str(effective.world),
         "mode": "realtime" if realtime else "lockstep",
         "max_ticks": str(ticks),
         "status_period_ticks": "100",
@@ -229,7 +251,7 @@ def plan_run(
         "clock_period_ticks": str(options.clock_every),
         "separate_after_command": _flag(options.separate_topics == "after-command"),
     }
-    mic_params = {"scenario": scenario_file, "law": law, "use_sim_time": "true"}
+    mic_params = {"scenario": str(effective.controller), "law": law, "use_sim_time": "true"}
     if options.estimator:
         mic_params["estimator"] = options.estimator
     if options.controller_tick == "timer":
@@ -265,7 +287,8 @@ def plan_run(
     )
     return RunPlan(
         options=options,
-        scenario=scenario,
+        views=views,
+        effective=effective,
         law=law,
         duration_s=duration,
         ticks=ticks,
@@ -303,3 +326,4 @@ def prepare_out_dir(plan: RunPlan) -> None:
         raise UsageError(f"--out {out}: cannot create {out_dir}: {exc.strerror or exc}") from None
     if plan.mcap.is_dir():
         raise UsageError(f"--out {out}: {plan.mcap} is a directory, not a recording")
+    write_effective(plan.views, out_dir, stem=plan.name)  # the paths of plan.effective

@@ -107,7 +107,7 @@ class SimNode(Node):
         except ParameterError as exc:
             raise StartupError(f"sim_node: {exc}") from None
         try:
-            scenario = load_scenario(name)
+            scenario = load_scenario(name, view="world")  # the simulated world: world: merged in
         except ScenarioError as exc:
             raise StartupError(f"sim_node: bad scenario: {exc}") from None
         self.config = config = configure(scenario, values)

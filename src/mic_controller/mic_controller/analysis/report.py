@@ -54,8 +54,19 @@ def _ms(*keys: str) -> Callable[[dict[str, Any]], Any]:
     return in_ms
 
 
+def _model_vs_world(report: dict[str, Any]) -> Any:
+    """``key: controller / world`` for each scenario key where they differ; None: no
+    effective scenarios recorded; "same" when they agree."""
+    views = report.get("model_vs_world")
+    if not views:
+        return None
+    diffs = views.get("differences") or {}
+    return "; ".join(f"{k}: {d['controller']} / {d['world']}" for k, d in diffs.items()) or "same"
+
+
 ROWS: list[Row] = [
     ("scenario", _get("scenario"), ""),
+    ("model vs world (controller / world)", _model_vs_world, ""),
     ("law / estimator", lambda r: f"{r.get('law') or '-'} / {r.get('estimator') or '-'}", ""),
     ("complete file", lambda r: "yes" if r["complete"] else "no (truncated)", ""),
     ("duration", _get("duration_s"), "s"),

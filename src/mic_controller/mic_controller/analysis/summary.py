@@ -32,6 +32,7 @@ from mic_controller.analysis import metrics as m
 from mic_controller.analysis.accumulators import RunAccumulators, RunResult
 from mic_controller.analysis.mcap_reader import McapRun
 from mic_controller.analysis.streaming import Signal
+from mic_controller.scenario import read_yaml
 
 ONE_DOF_SCENARIO = "paper_1dof"
 KEY_TOPICS = (topics.JOINT_STATES, topics.MIC_STATE, topics.CONTACT_WRENCH)
@@ -68,6 +69,46 @@ def _scenario(a: RunAccumulators, run: McapRun) -> str:
         return a.options.scenario
     recorded = run.metadata.get("mic_run", {}).get("scenario", "")
     return recorded or a.status_scenario
+
+
+def model_vs_world(run: McapRun) -> dict[str, Any] | None:
+    """Where the run's controller model and its simulated world differ, from the effective
+    scenario files mic_run stores in the recording (metadata ``mic_scenario_controller`` and
+    ``mic_scenario_world``): ``{dotted key: {"controller": value, "world": value}}`` and the
+    files' paths; None for a recording without them."""
+    texts = {
+        view: run.metadata.get(f"mic_scenario_{view}", {}).get("yaml")
+        for view in ("controller", "world")
+    }
+    if texts["controller"] is None or texts["world"] is None:
+        return None
+    views = {view: read_yaml(text) for view, text in texts.items() if text is not None}
+    return {
+        "differences": _differences(views["controller"], views["world"], ""),
+        "files": {v: run.metadata[f"mic_scenario_{v}"].get("file") for v in views},
+    }
+
+
+def _differences(controller: Any, world: Any, key: str) -> dict[str, Any]:
+    """The leaves where ``controller`` and ``world`` differ, by dotted key (list items by
+    their ``name`` or ``arm``, else their index)."""
+    if isinstance(controller, dict) and isinstance(world, dict):
+        found: dict[str, Any] = {}
+        for k in sorted(set(controller) | set(world), key=str):
+            found |= _differences(controller.get(k), world.get(k), f"{key}.{k}" if key else str(k))
+        return found
+    if (
+        isinstance(controller, list)
+        and isinstance(world, list)
+        and len(controller) == len(world)
+        and all(isinstance(x, dict) for x in (*controller, *world))
+    ):
+        found = {}
+        for i, (c, w) in enumerate(zip(controller, world, strict=True)):
+            label = c.get("name", c.get("arm", i))
+            found |= _differences(c, w, f"{key}.{label}")
+        return found
+    return {} if controller == world else {key: {"controller": controller, "world": world}}
 
 
 def _time_span(a: RunAccumulators) -> tuple[float, float]:
@@ -299,6 +340,7 @@ def build_report(a: RunAccumulators, run: McapRun) -> RunResult:
     report["estimator_error"] = _estimator(a, window)
     report["saturation"] = _saturation(a)
     report["timing"] = _timing(a)
+    report["model_vs_world"] = model_vs_world(run)
     report["messages"] = dict(sorted(a.counts.items()))
     missing = [t for t in KEY_TOPICS if t not in a.counts]
     report["problems"] = [f"{t}: not recorded" for t in missing] + [

@@ -46,6 +46,7 @@ from mic_controller.ros_runtime import StartupError
 from mic_controller.wire.msgdef import DefinitionNotFoundError, message_definition
 
 RUN_METADATA = "mic_run"  # our own Metadata record (scenario, recorder settings)
+SCENARIO_METADATA = "mic_scenario_"  # + view: the effective scenario file of that view
 
 
 class RecorderConfigError(StartupError):
@@ -61,6 +62,9 @@ class RecorderOptions:
     exclude: str = ""  # regular expression of topic names not to record
     include_hidden: bool = False
     scenario: str = ""
+    # The effective scenario files of the run, by view (controller, world): stored whole in
+    # the recording's metadata (records mic_scenario_<view>: file, yaml).
+    scenario_files: tuple[tuple[str, Path], ...] = ()
     chunk_size: int = DEFAULT_CHUNK_SIZE
     max_chunk_age_s: float = 0.1
     compression: str = ""  # "", "zstd" or "lz4"
@@ -182,6 +186,17 @@ class Recorder(Node):
                 "compression": opts.compression or "none",
             },
         )
+        for view, path in opts.scenario_files:
+            try:
+                text = path.read_text()
+            except OSError as exc:
+                self.destroy_node()
+                raise RecorderConfigError(
+                    f"{view} scenario {str(path)!r}: cannot read it: {exc.strerror or exc}"
+                ) from None
+            self._writer.add_metadata(
+                f"{SCENARIO_METADATA}{view}", {"file": str(path), "yaml": text}
+            )
         self._schemas: dict[str, int] = {}
         self._topics: dict[str, _Topic] = {}
         self._ignored: set[str] = set()
@@ -205,12 +220,20 @@ class Recorder(Node):
             ).value
 
         topics = param("topics", list(d.topics) or [""], "topics to record (empty: all)")
+        given = {view: str(path) for view, path in d.scenario_files}
+        scenario_files = []
+        for view in ("controller", "world"):
+            text = f"the {view}'s effective scenario file, stored whole in the metadata"
+            file = param(f"{view}_scenario", given.get(view, ""), text)
+            if file:
+                scenario_files.append((view, Path(file)))
         return RecorderOptions(
             output=Path(param("output", str(d.output), "MCAP file to write")),
             topics=tuple(t for t in topics if t),
             exclude=param("exclude", d.exclude, "regular expression of topics not to record"),
             include_hidden=param("include_hidden", d.include_hidden, "also record hidden topics"),
             scenario=param("scenario", d.scenario, "scenario name, stored in the mic_run metadata"),
+            scenario_files=tuple(scenario_files),
             chunk_size=param("chunk_size", d.chunk_size, "MCAP chunk size [bytes]"),
             max_chunk_age_s=param(
                 "max_chunk_age_s", d.max_chunk_age_s, "write a chunk at the latest this old [s]"

@@ -2,11 +2,20 @@
 
 from __future__ import annotations
 
+from collections.abc import Callable
+
 import numpy as np
 import pytest
 from scipy.integrate import solve_ivp
 
-from mic_controller.core.estimator import ContactEstimator, EstimatorMode, LowPass, ObjectSample
+from mic_controller.core.estimator import (
+    OBSERVER_GAIN,
+    OBSERVER_P0,
+    ContactEstimator,
+    EstimatorMode,
+    LowPass,
+    ObjectSample,
+)
 from mic_controller.core.object_dynamics import RigidObject
 from mic_controller.core.spatial import rotation_from_vector
 
@@ -181,3 +190,188 @@ def test_given_object_terms_give_the_estimate_the_estimator_computes() -> None:
             given.estimate(sample, net, np.zeros(6), np.zeros(6), None, obj.terms(R, twist[3:])),
             own.estimate(sample, net, np.zeros(6), np.zeros(6)),
         )
+
+
+# Mode observer: the momentum observer (core.estimator's docstring).
+TUMBLER = RigidObject.create(2.0, np.diag([0.01, 0.02, 0.03]))
+SPIN = np.array([0.5, 2.0, -1.0])  # [rad/s], world frame: the gyroscopic terms are large
+
+
+def tumble(
+    est: ContactEstimator,
+    applied: Callable[[float], np.ndarray],
+    contact: Callable[[float], np.ndarray],
+    duration: float,
+    twist: np.ndarray | None = None,
+    t0: float = 0.0,
+) -> tuple[np.ndarray, np.ndarray]:
+    """Sample times and ``est``'s estimates of the 6-D object TUMBLER, RK4-integrated at
+    0.1 ms between 1 ms samples under the wrist wrench ``applied`` (G F_e) and the contact
+    wrench ``contact`` (both functions of time, held over each 1 ms interval at their value
+    at its end, as a wrist sensor sampled at the end of the interval sees them); the estimator
+    is given ``applied`` exactly."""
+    obj = TUMBLER
+    h, steps_per_sample = 1e-4, 10
+    p, R = np.zeros(3), np.eye(3)
+    x_dot = np.concatenate([np.zeros(3), SPIN]) if twist is None else twist.copy()
+    times, estimates = [], []
+    for k in range(round(duration / DT) + 1):
+        t = t0 + k * DT
+        sample = ObjectSample(t, p.copy(), R.copy(), x_dot.copy())
+        times.append(t)
+        estimates.append(est.estimate(sample, applied(t), np.zeros(6), np.zeros(6)))
+        net = applied(t + DT) + contact(t + DT) + obj.gravity_wrench()
+        for _ in range(steps_per_sample):  # RK4 on the twist, exponential map on R
+            k1 = obj.acceleration(R, x_dot[3:], net)
+            k2 = obj.acceleration(R, x_dot[3:] + 0.5 * h * k1[3:], net)
+            k3 = obj.acceleration(R, x_dot[3:] + 0.5 * h * k2[3:], net)
+            k4 = obj.acceleration(R, x_dot[3:] + h * k3[3:], net)
+            new = x_dot + h / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            R = rotation_from_vector(0.5 * h * (x_dot[3:] + new[3:])) @ R
+            p = p + 0.5 * h * (x_dot[:3] + new[:3])
+            x_dot = new
+    return np.array(times), np.array(estimates)
+
+
+def holding(t: float) -> np.ndarray:
+    """The arms hold the tumbler's weight."""
+    return -TUMBLER.gravity_wrench()
+
+
+CONTACT = np.array([1.0, -2.0, 3.0, 0.05, -0.02, 0.04])  # [N, N m]
+STEP_AT = 0.05  # [s]: the contact acts from the interval after this sample
+
+
+def stepped_contact(t: float) -> np.ndarray:
+    return CONTACT if t > STEP_AT + 0.5 * DT else np.zeros(6)
+
+
+def test_the_observers_step_response_is_the_first_order_filters() -> None:
+    """A contact wrench switched on (force and moment, on a spinning object): r is F_c through
+    K_O / (s + K_O): the discrete response 1 - (1 - K_O dt)^k to the integration's error,
+    1 - exp(-K_O t) to within K_O dt / 5 (the docstring's bound), zero before the step. (The
+    integration's error: ~1e-5 N m of angular momentum drift, the exponential map's.)"""
+    est = ContactEstimator(TUMBLER, "observer")
+    assert est.observer_gain == 50.0  # the documented default
+    K = est.observer_gain
+    t, r = tumble(est, holding, stepped_contact, 0.3)
+    k = np.round((t - STEP_AT) / DT)
+    after = k > 0
+    np.testing.assert_allclose(r[~after], 0.0, atol=2e-5)
+    discrete = (1.0 - (1.0 - K * DT) ** k[after])[:, None] * CONTACT
+    np.testing.assert_allclose(r[after], discrete, rtol=0.0, atol=2e-5)
+    continuous = (1.0 - np.exp(-K * (t[after] - STEP_AT)))[:, None] * CONTACT
+    assert np.max(np.abs(r[after] - continuous) / np.abs(CONTACT)) < K * DT / 5 + 2e-3
+    # one time constant after the step: 1 - 1/e of the way
+    at_tau = int(np.argmin(np.abs(t - STEP_AT - 1.0 / K)))
+    np.testing.assert_allclose(r[at_tau], (1.0 - np.exp(-1.0)) * CONTACT, rtol=0.02)
+
+
+@pytest.mark.parametrize("gain", [20.0, 200.0])
+def test_the_observer_converges_to_the_exact_contact_wrench(gain: float) -> None:
+    """With exact measurements the observer converges to the contact wrench mode exact is
+    given (Eq. 21's signs), with time constant 1 / K_O, whatever the gain."""
+    constant = lambda t: CONTACT  # noqa: E731
+    est = ContactEstimator(TUMBLER, "observer", observer_gain=gain)
+    t, r = tumble(est, holding, constant, 12.0 / gain)
+    exact = ContactEstimator(TUMBLER, "exact").estimate(
+        ObjectSample(0.0, np.zeros(3), np.eye(3), np.zeros(6)),
+        np.zeros(6),
+        np.zeros(6),
+        np.zeros(6),
+        CONTACT,
+    )
+    np.testing.assert_allclose(r[-1], exact, rtol=0.0, atol=1e-4)
+    # the error decays as (1 - K_O dt)^k ~ exp(-K_O t) from the first sample, where r = 0
+    k = np.arange(len(t))
+    decay = (1.0 - gain * DT) ** k
+    np.testing.assert_allclose(np.abs(r - CONTACT), np.outer(decay, np.abs(CONTACT)), atol=2e-5)
+
+
+def test_the_observer_sees_no_contact_on_a_free_object_that_accelerates_and_tumbles() -> None:
+    """No contact, varying wrist wrenches, the object turning through 150 degrees at up to
+    5 rad/s: r stays ~0 (what is left is the rectangle rule on the varying wrench). The world
+    angular momentum R I_body R^T w is what makes it so: with I_body w, or without the
+    gyroscopic term, the moment estimate is ~0.2 N m."""
+    varying = np.array([2.0, 1.0, -1.0, 0.05, 0.03, -0.04])
+
+    def applied(t: float) -> np.ndarray:
+        wave = np.array([np.sin(3 * t), np.cos(2 * t), np.sin(t), np.sin(4 * t), np.cos(3 * t)])
+        return holding(t) + varying * np.append(wave, np.sin(2 * t))
+
+    twist = np.concatenate([[0.1, 0.0, 0.0], SPIN])
+    est = ContactEstimator(TUMBLER, "observer")
+    _, r = tumble(est, applied, lambda t: np.zeros(6), 1.0, twist)
+    assert np.abs(r[:, :3]).max() < 5e-3  # [N]: 3 N/s of wrench change x dt / 2
+    assert np.abs(r[:, 3:]).max() < 5e-4  # [N m]
+
+
+def test_the_observer_restarts_on_reset_and_when_time_goes_back() -> None:
+    """After reset() or a sample not later than the last (a restarted sensor stream), p_0 is
+    the next sample: r is zero there and rises as from a new start, with no kick from the
+    momentum the object had when the stream stopped."""
+    constant = lambda t: CONTACT  # noqa: E731
+    K = OBSERVER_GAIN
+    est = ContactEstimator(TUMBLER, "observer")
+    tumble(est, holding, constant, 0.2)
+    est.reset()
+    np.testing.assert_array_equal(est.observer_state[OBSERVER_P0:], 0.0)
+    fast = np.array([0.3, -0.2, 0.1, 1.0, -3.0, 2.0])  # another state than before the reset
+    _, r = tumble(est, holding, constant, 0.1, fast, t0=5.0)
+    np.testing.assert_array_equal(r[0], 0.0)
+    np.testing.assert_allclose(r[20], (1.0 - (1.0 - K * DT) ** 20) * CONTACT, atol=5e-5)
+    # time back to 0: the history and the observer restart, as after reset()
+    _, r_back = tumble(est, holding, constant, 0.1, fast, t0=0.0)
+    np.testing.assert_array_equal(r_back[0], 0.0)
+    np.testing.assert_allclose(r_back, r, atol=1e-12)
+
+
+def test_the_observers_noise_is_the_documented_fraction_of_fd1s() -> None:
+    """At rest against a constant contact, with white noise on the twist (sigma_v) and on the
+    net wrist wrench (sigma_F): the observer's noise is K_O m sigma_v sqrt(2 / (2 - a)) and
+    sigma_F sqrt(a / (2 - a)) (a = K_O dt) added in quadrature, ~0.15 N here (fd1: ~3 N)."""
+    rng = np.random.default_rng(5)
+    sigma_v, sigma_F, n = 1e-3, 0.7, 20000
+    obj = TUMBLER
+    applied = -obj.gravity_wrench() - CONTACT  # at rest: the arms balance weight and contact
+    estimates = {mode: ContactEstimator(obj, mode) for mode in ("observer", "fd1")}
+    errors: dict[str, list[np.ndarray]] = {mode: [] for mode in estimates}
+    for k in range(n):
+        sample = ObjectSample(k * DT, np.zeros(3), np.eye(3), sigma_v * rng.normal(size=6))
+        net = applied + sigma_F * rng.normal(size=6)
+        for mode, est in estimates.items():
+            errors[mode].append(est.estimate(sample, net, np.zeros(6), np.zeros(6)) - CONTACT)
+    observed = np.array(errors["observer"][1000:])
+    fd1 = np.array(errors["fd1"][1000:])
+    a = OBSERVER_GAIN * DT
+    velocity_part = OBSERVER_GAIN * obj.mass * sigma_v * np.sqrt(2.0 / (2.0 - a))
+    predicted = np.hypot(velocity_part, sigma_F * np.sqrt(a / (2.0 - a)))
+    np.testing.assert_allclose(observed[:, :3].std(axis=0), predicted, rtol=0.1)
+    assert np.abs(observed.mean(axis=0)).max() < 0.05  # unbiased
+    assert observed[:, :3].std() < 0.06 * fd1[:, :3].std()
+
+
+def test_bad_observer_settings_are_refused() -> None:
+    with pytest.raises(ValueError, match="observer_gain must be finite and > 0"):
+        ContactEstimator(TUMBLER, "observer", observer_gain=0.0)
+    with pytest.raises(ValueError, match="observer_gain must be at most the sample rate"):
+        ContactEstimator(TUMBLER, "observer", observer_gain=300.0, sample_rate_hz=250.0)
+    ContactEstimator(TUMBLER, "observer", observer_gain=250.0, sample_rate_hz=250.0)
+    ContactEstimator(TUMBLER, "fd1", observer_gain=0.0)  # read in mode observer only
+    with pytest.raises(ValueError, match="no acceleration"):
+        ContactEstimator(TUMBLER, "observer").begin(
+            ObjectSample(0.0, np.zeros(3), np.eye(3), np.zeros(6)), np.zeros(6), np.zeros(6)
+        )
+
+
+def test_a_filter_after_the_observer_filters_its_output_not_its_state() -> None:
+    """The observer's own r_{k-1} is the unfiltered one: a filtered observer's state is the
+    unfiltered observer's, and its output that state's r through the low-pass."""
+    constant = lambda t: CONTACT  # noqa: E731
+    plain = ContactEstimator(TUMBLER, "observer")
+    filtered = ContactEstimator(TUMBLER, "observer", filter_cutoff_hz=20.0)
+    _, r = tumble(plain, holding, constant, 0.1)
+    _, r_filtered = tumble(filtered, holding, constant, 0.1)
+    np.testing.assert_array_equal(filtered.observer_state, plain.observer_state)
+    lp = LowPass(20.0, 1000.0, 2)
+    np.testing.assert_allclose(r_filtered, [lp(x) for x in r], atol=1e-12)

@@ -21,6 +21,7 @@ import numpy as np
 import pybullet_data
 import pytest
 
+from mic_controller.core import estimator as estimator_module
 from mic_controller.core import tick_kernel
 from mic_controller.core.arm_model import ArmModel
 from mic_controller.core.estimator import ContactEstimator
@@ -186,7 +187,7 @@ def run_both(
 
 
 @pytest.mark.parametrize("law", list(Law))
-@pytest.mark.parametrize("mode", ["exact", "fd1", "fd2", "fd3", "desired", "commanded"])
+@pytest.mark.parametrize("mode", ["exact", "fd1", "fd2", "fd3", "desired", "commanded", "observer"])
 def test_every_law_and_estimator_mode_agrees_with_the_reference(law: Law, mode: str) -> None:
     run_both(make_pair(law=law, mode=mode))
 
@@ -242,8 +243,73 @@ def test_the_kernels_fd1_difference_is_the_estimators_to_the_bit() -> None:
         )
 
 
-def test_a_filtered_estimator_takes_the_reference() -> None:
-    run_both(make_pair(mode="fd1", filter_hz=50.0), expect_kernel=False)
+@pytest.mark.parametrize("mode", ["fd1", "observer"])
+def test_a_filtered_estimator_takes_the_reference(mode: str) -> None:
+    run_both(make_pair(mode=mode, filter_hz=50.0), expect_kernel=False)
+
+
+def assert_same_observer(compiled: CooperativeController, reference: CooperativeController) -> None:
+    """The two controllers' observer states (K_O, p_0, S, r_{k-1}) agree to rounding."""
+    np.testing.assert_allclose(
+        compiled.estimator.observer_state,
+        reference.estimator.observer_state,
+        rtol=1e-12,
+        atol=1e-12,
+        err_msg="observer state",
+    )
+
+
+def test_the_kernels_observer_is_the_estimators_through_restarts_and_fallbacks() -> None:
+    """Mode observer's update is the kernel's: the same estimate and observer state as the
+    estimator's numpy, tick after tick (100 ticks, r far from zero), through a reset(), a
+    restart of the sensor stream (time back to the start) and ticks the reference computes
+    for the compiled controller (a singular arm, a half-turn error): its state carries on
+    from either path."""
+    compiled, reference = make_pair(mode="observer")
+    ticks = list(inputs(reference, 100))
+    singular = _bad(ticks[41], q=np.zeros(7))  # the reference's damped inverse
+    half_turn = dataclasses.replace(
+        ticks[42],
+        desired=dataclasses.replace(
+            ticks[42].desired,
+            rotation=ticks[42].object.rotation @ rotation_from_vector([0.0, 0.0, 3.13]),
+        ),
+    )
+    plan: list[tuple[ControllerInput | None, bool]] = [(inp, True) for inp in ticks[:40]]
+    plan += [(ticks[40], True), (singular, False), (half_turn, False)]
+    plan += [(inp, True) for inp in ticks[43:70]]
+    plan += [(None, True)]  # reset()
+    plan += [(inp, True) for inp in ticks[70:85]]
+    plan += [(inp, True) for inp in ticks[:15]]  # time back to the start: a restart
+    plan += [(inp, True) for inp in ticks[15:30]]
+    started = 0
+    for inp, by_kernel in plan:
+        if inp is None:
+            for c in (compiled, reference):
+                c.reset()
+            assert_same_observer(compiled, reference)
+            continue
+        output = compiled._compiled_step(inp)
+        assert (output is not None) == by_kernel
+        if output is None:
+            output = compiled.step(inp)
+        assert_same(output, reference.step(inp))
+        assert_same_observer(compiled, reference)
+        if not output.diagnostics.contact_wrench_estimated.any():
+            started += 1  # r = 0: the observer (re)started at this sample
+    assert started == 3  # the first tick, after reset(), after time went back
+    assert np.abs(reference.estimator.observer_state[-6:]).max() > 1.0  # r is not trivial
+    assert compiled.reference_ticks == 2
+
+
+def test_the_observer_state_layout_is_the_kernels() -> None:
+    """The estimator's observer state is the array the kernel reads (K_O, p_0, S, r) and the
+    one it writes after the gain (OBSERVER_STATE)."""
+    assert estimator_module.OBSERVER_SIZE == tick_kernel.OBSERVER_SIZE
+    assert estimator_module.OBSERVER_P0 == 1
+    state = tick_kernel.OBSERVER_STATE
+    assert state.stop - state.start == tick_kernel.OBSERVER_SIZE - 1
+    assert state.stop <= tick_kernel.OBJECT
 
 
 def test_edits_between_ticks_reach_the_compiled_tick() -> None:
@@ -369,10 +435,11 @@ def _bad(inp: ControllerInput, **changes: Any) -> ControllerInput:
         "int64-q",
     ],
 )
+@pytest.mark.parametrize("mode", ["fd1", "observer"])
 def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
-    changes: dict[str, Any],
+    changes: dict[str, Any], mode: str
 ) -> None:
-    compiled, reference = make_pair(mode="fd1")
+    compiled, reference = make_pair(mode=mode)
     good = list(inputs(reference, 4))
     for inp in good[:2]:
         assert_same(compiled.step(inp), reference.step(inp))
@@ -390,6 +457,8 @@ def test_bad_input_gets_the_reference_error_and_leaves_the_estimator_as_it_was(
     if len(outputs) == 2:  # what the reference takes, it computes: the compiled tick too
         assert_same(outputs[0], outputs[1])
     assert_same(compiled.step(good[3]), reference.step(good[3]))  # the same history
+    if mode == "observer":
+        assert_same_observer(compiled, reference)
 
 
 @pytest.mark.parametrize(
@@ -583,6 +652,7 @@ _LEADING = list(inspect.signature(tick_kernel.tick.py_func).parameters)[: -len(t
     ("name", "bad"),
     [
         ("object_model", np.zeros((3, 3))),
+        ("observer", np.zeros(tick_kernel.OBSERVER_SIZE - 1)),
         ("impedances", np.zeros((5, 6, 6))),
         ("pose", np.zeros((3, 4))),
         ("jdot_qdot", np.zeros(5)),

@@ -14,10 +14,43 @@ The object acceleration x_hat'' is what the modes differ in:
   (3 x'_t - 4 x'_{t-dt} + x'_{t-2dt}) / (2 dt), the "higher order" the paper mentions;
 - ``desired``: the desired acceleration x_des'' (what OIC implementations used);
 - ``commanded``: the last commanded acceleration of Eq. 19;
-- ``exact``: no estimate: the true contact wrench is given (the paper's Sec. IV simulations).
+- ``exact``: no estimate: the true contact wrench is given (the paper's Sec. IV simulations);
+- ``observer``: no acceleration at all: a momentum observer on the object (below).
+
+Mode ``observer``. Eq. 18 is Eq. 4a, M x'' + F_w = F_c + F_o + G F_e, and with world-frame
+twists its left side is the rate of the object's momentum p = M x' = (m v, I_world w), world
+frame, the angular part about the centre of mass: d/dt (R I_body R^T w) = I_world w' +
+w x (I_world w) = the angular rows of M x'' + F_w. So in the world frame
+
+    dp/dt = F_c + F_o + G F_e
+
+with the gyroscopic F_w inside dp/dt, not an input (in the body frame it would be one:
+d/dt (I_body w_b) = tau_b - w_b x (I_body w_b), from the measured, noisy w). The observer
+integrates the known wrenches and compares with the measured momentum:
+
+    S_k = S_{k-1} + (G F_e,meas,k + F_o + r_{k-1}) (t_k - t_{k-1}),   S_0 = 0, r_0 = 0
+    r_k = K_O (p_k - p_0 - S_k)                                       = F_c_hat
+
+the forward-Euler form of r' = K_O (F_c - r): F_c seen through the first-order low-pass
+K_O / (s + K_O), from the measured twist and rotation (p_k = M(R_k) x'_k) and the wrist
+wrenches, differentiating nothing. For a contact wrench constant from t_0,
+r_k = F_c (1 - (1 - K_O dt)^k), which is F_c (1 - exp(-K_O t)) to within K_O dt / 5 of F_c
+(for K_O dt <= 0.1). The signs are Eq. 21's: with exact measurements r converges to the F_c of ``exact``.
+
+K_O (``observer_gain`` [1/s]) is the observer's bandwidth [rad/s] (corner K_O / 2 pi Hz) and
+1 / K_O its time constant. Noise enters r as about K_O m sigma_v from velocity noise sigma_v
+(the differences of fd1 give sqrt(2) m sigma_v / dt: K_O dt / sqrt(2) as much) and
+sigma_F sqrt(K_O dt / 2) from the net wrist-wrench noise sigma_F, and a contact wrench rising
+at a rate F_c' is seen F_c' / K_O late. The default, 50 1/s (8 Hz, 20 ms): at 1 kHz,
+K_O dt = 0.05 (the discrete response within 1 % of the continuous one); for the 2 kg box
+with 1e-3 m/s and 0.7 N of net wrench noise, about 0.1 N from each source (fd1: ~3 N); a
+contact force building at 50 N/s lags by 1 N. K_O dt must be at most 1 (beyond it the
+discrete observer overshoots, beyond 2 it diverges): ``observer_gain`` is refused above
+``sample_rate_hz``. The observer restarts (p_0 is the next sample) on :meth:`~ContactEstimator.reset`
+and when time does not advance (a restart of the sensor stream).
 
 Any mode but ``exact`` can be followed by a Butterworth low-pass filter (scipy) on the
-estimate.
+estimate (the observer's own r_{k-1} stays the unfiltered one).
 """
 
 from __future__ import annotations
@@ -40,6 +73,7 @@ class EstimatorMode(StrEnum):
     FD3 = "fd3"
     DESIRED = "desired"
     COMMANDED = "commanded"
+    OBSERVER = "observer"
 
     @classmethod
     def parse(cls, name: str) -> EstimatorMode:
@@ -49,6 +83,14 @@ class EstimatorMode(StrEnum):
 # The members, looked up once (an enum member's attribute lookup costs ~70 ns every tick).
 _FD1, _FD2, _FD3 = EstimatorMode.FD1, EstimatorMode.FD2, EstimatorMode.FD3
 _DESIRED, _COMMANDED, _EXACT = EstimatorMode.DESIRED, EstimatorMode.COMMANDED, EstimatorMode.EXACT
+_OBSERVER = EstimatorMode.OBSERVER
+
+# Mode observer's default gain K_O [1/s] (module docstring).
+OBSERVER_GAIN = 50.0
+# The observer's state array (ContactEstimator.observer_state), as the compiled tick reads it
+# (tick_kernel.tick's ``observer``): K_O, then p_0, S and r_{k-1} (6 each) from OBSERVER_P0.
+OBSERVER_P0 = 1
+OBSERVER_SIZE = 19
 
 
 class ObjectSample(NamedTuple):
@@ -94,7 +136,12 @@ class ContactEstimator:
     """F_c_hat of Eq. 21 from the object's measured motion and the end-effector wrenches.
 
     Call :meth:`estimate` once per control tick, in time order. Until a mode has the samples
-    it needs (the first tick or two), the acceleration estimate is zero.
+    it needs (the first tick or two), the acceleration estimate is zero; mode ``observer``
+    estimates zero at its first sample (p_0) and has no acceleration estimate.
+
+    ``observer_gain`` [1/s]: K_O of mode ``observer`` (module docstring), at most
+    ``sample_rate_hz``; read in that mode only, as the filter settings are read only where
+    there is a filter.
     """
 
     def __init__(
@@ -104,6 +151,7 @@ class ContactEstimator:
         filter_cutoff_hz: float | None = None,
         filter_order: int = 2,
         sample_rate_hz: float = 1000.0,
+        observer_gain: float = OBSERVER_GAIN,
     ) -> None:
         self.object = obj
         self.mode = EstimatorMode.parse(mode.value if isinstance(mode, EstimatorMode) else mode)
@@ -114,10 +162,30 @@ class ContactEstimator:
             else LowPass(filter_cutoff_hz, sample_rate_hz, filter_order)
         )
         self.last_acceleration = np.zeros(6)
+        # Mode observer: K_O, p_0, S, r_{k-1} (OBSERVER_P0, OBSERVER_SIZE), changed only by
+        # _observe and commit_observer, and set again at the first sample after a restart.
+        self._observer = np.zeros(OBSERVER_SIZE)
+        if self.mode is _OBSERVER:
+            as_positive("estimator sample_rate_hz", sample_rate_hz)
+            gain = as_positive("estimator observer_gain", observer_gain)
+            if not gain <= sample_rate_hz:
+                raise ValueError(
+                    f"estimator observer_gain must be at most the sample rate ({sample_rate_hz} 1/s:"
+                    f" K_O dt <= 1, else the discrete observer overshoots), got {observer_gain}"
+                )
+            self._observer[0] = gain
+
+    @property
+    def observer_gain(self) -> float:
+        """K_O [1/s] of mode ``observer`` (0 in the other modes)."""
+        return float(self._observer[0])
 
     def reset(self) -> None:
+        """Forget the history (a restart of the sensor stream): the differences start again,
+        and mode ``observer`` takes p_0 from the next sample."""
         self._history.clear()
         self.last_acceleration = np.zeros(6)
+        self._observer[OBSERVER_P0:] = 0.0
 
     def acceleration_estimate(
         self,
@@ -168,6 +236,45 @@ class ContactEstimator:
         history = self._push(sample)
         return history[-2] if len(history) >= 2 else None
 
+    def begin_observer(self, sample: ObjectSample) -> float | None:
+        """The part of :meth:`estimate` before the observer's update in mode ``observer``, for
+        a caller that updates it itself (the compiled tick): the history updated with
+        ``sample``, and the time [s] since the sample before it, None if there is none (the
+        observer starts at ``sample``: p_0 = p, S = 0, r = 0). The observer state
+        (:attr:`observer_state`) is left as it was: the caller commits the new one
+        (:meth:`commit_observer`)."""
+        history = self._push(sample)
+        return sample.t - history[-2].t if len(history) >= 2 else None
+
+    @property
+    def observer_state(self) -> FloatArray:
+        """Mode ``observer``'s state, the array itself: K_O, then p_0, S and r_{k-1} [N s,
+        N m s; N s, N m s; N, N m] from OBSERVER_P0 (6 each); read by the compiled tick."""
+        return self._observer
+
+    def commit_observer(self, state: FloatArray) -> None:
+        """The observer state after a tick another caller computed: p_0, S, r (18 values)."""
+        self._observer[OBSERVER_P0:] = state
+
+    def _observe(
+        self,
+        dt: float | None,
+        momentum: FloatArray,
+        ee_wrench_net: FloatArray,
+        gravity_wrench: FloatArray,
+    ) -> FloatArray:
+        """r_k (module docstring), the state updated; ``dt`` None: the observer starts."""
+        state = self._observer
+        p0, integral, r = state[1:7], state[7:13], state[13:19]
+        if dt is None:
+            p0[:] = momentum
+            integral[:] = 0.0
+            r[:] = 0.0
+            return np.zeros(6)
+        integral += (ee_wrench_net + gravity_wrench + r) * dt
+        r[:] = state[0] * (momentum - p0 - integral)
+        return r.copy()
+
     @property
     def filtered(self) -> bool:
         """A low-pass filter follows the estimate."""
@@ -182,7 +289,10 @@ class ContactEstimator:
         """The part of :meth:`estimate` before Eq. 21, for a caller that evaluates Eq. 21
         itself (the compiled tick, which needs an estimator without a filter): the history
         updated with ``sample``, and x_hat'' (None in mode ``exact``: the caller uses the
-        exact contact wrench)."""
+        exact contact wrench). Not for mode ``observer``, which has no x_hat'' (see
+        :meth:`begin_observer`)."""
+        if self.mode is _OBSERVER:
+            raise ValueError("estimator mode 'observer' has no acceleration: use begin_observer")
         if self.mode is _EXACT:
             self._history.append(sample)
             return None
@@ -215,24 +325,38 @@ class ContactEstimator:
         of mass, from the wrist force sensors. In ``exact`` mode ``contact_wrench_exact`` is
         returned as it is (it must be given). ``object_terms``: M, F_w and F_o of this
         estimator's object at ``sample`` when the caller has them already (the control law
-        does); computed here otherwise.
+        does); computed here otherwise. In mode ``observer`` the estimate is the observer's
+        r_k (module docstring), from the momentum M x' at ``sample``.
         """
         if self.mode is _EXACT and contact_wrench_exact is None:
             raise ValueError("estimator mode 'exact' needs contact_wrench_exact, got None")
-        accel = self.begin(sample, accel_desired, accel_commanded_last)
-        if accel is None:  # mode exact
-            return np.array(contact_wrench_exact, dtype=np.float64)
+        dt: float | None = None
+        accel: FloatArray | None = None
+        if self.mode is _OBSERVER:
+            dt = self.begin_observer(sample)
+        else:
+            accel = self.begin(sample, accel_desired, accel_commanded_last)
+            if accel is None:  # mode exact
+                return np.array(contact_wrench_exact, dtype=np.float64)
         terms = (
             self.object.terms(sample.rotation, sample.twist[3:])
             if object_terms is None
             else object_terms
         )
-        wrench = (
-            terms.mass_matrix.dot(accel)
-            + terms.nonlinear_wrench
-            - terms.gravity_wrench
-            - ee_wrench_net  # Eq. 21
-        )
+        if accel is None:  # mode observer
+            wrench = self._observe(
+                dt,
+                terms.mass_matrix.dot(sample.twist),  # p = (m v, I_world w)
+                ee_wrench_net,
+                terms.gravity_wrench,
+            )
+        else:
+            wrench = (
+                terms.mass_matrix.dot(accel)
+                + terms.nonlinear_wrench
+                - terms.gravity_wrench
+                - ee_wrench_net  # Eq. 21
+            )
         if self._filter is not None:
             wrench = self._filter(wrench)
         return np.asarray(wrench, dtype=np.float64)

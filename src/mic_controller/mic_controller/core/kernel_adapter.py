@@ -33,7 +33,12 @@ from mic_controller.core.controller_types import (
     Law,
     SqueezeSetpoint,
 )
-from mic_controller.core.estimator import ContactEstimator, EstimatorMode, ObjectSample
+from mic_controller.core.estimator import (
+    OBSERVER_SIZE,
+    ContactEstimator,
+    EstimatorMode,
+    ObjectSample,
+)
 from mic_controller.core.grasp import BodyFrameDistribution
 from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.object_dynamics import RigidObject
@@ -55,9 +60,11 @@ _EXACT, _FD1, _FD2, _FD3 = (
     EstimatorMode.FD2,
     EstimatorMode.FD3,
 )
-_DESIRED = EstimatorMode.DESIRED
+_DESIRED, _OBSERVER = EstimatorMode.DESIRED, EstimatorMode.OBSERVER
 _EMPTY = np.zeros(0)
 _ZEROS6 = np.zeros(6)
+# The kernel's observer argument where the estimator is no observer (it reads none).
+_NO_OBSERVER = np.zeros(OBSERVER_SIZE)
 
 
 def compile_kernel(n_arms: int) -> None:
@@ -263,12 +270,24 @@ class CompiledTick:
         snapshot = estimator.state()
         sample = ObjectSample(t, position, rotation, twist)
         dt = 1.0
+        observer = _NO_OBSERVER
         if mode is _FD1:  # Eq. 20's difference in the kernel (no previous sample: zero)
             previous = estimator.begin_difference(sample)
             if previous is None:
                 contact, accel = tick_kernel.CONTACT_EQ21, _ZEROS6
             else:
                 contact, accel, dt = tick_kernel.CONTACT_EQ21_FD1, previous.twist, t - previous.t
+        elif mode is _OBSERVER:  # the observer's update in the kernel (its state committed below)
+            since = estimator.begin_observer(sample)
+            contact, accel, observer = (
+                tick_kernel.CONTACT_OBSERVER,
+                _ZEROS6,
+                estimator.observer_state,
+            )
+            if since is None:
+                contact = tick_kernel.CONTACT_OBSERVER_START
+            else:
+                dt = since
         else:
             estimate = estimator.begin(sample, des_accel, self._accel_commanded_last)
             contact = tick_kernel.CONTACT_GIVEN if estimate is None else tick_kernel.CONTACT_EQ21
@@ -292,6 +311,7 @@ class CompiledTick:
                 _ZEROS6 if exact is None else exact,
                 accel,
                 dt,
+                observer,
                 float(obj.mass),
                 *constants,
                 *zip(*rows, strict=True),  # a tuple per argument of PER_ARM, an entry per arm
@@ -311,6 +331,8 @@ class CompiledTick:
         self._accel_commanded_last = a_obj
         if mode is _FD1:
             estimator.last_acceleration = out[tick_kernel.ACCEL_ESTIMATE]
+        elif mode is _OBSERVER:
+            estimator.commit_observer(out[tick_kernel.OBSERVER_STATE])
         arm_rows = out[tick_kernel.OBJECT : layout.efforts_at].reshape(4, n, 6)
         diagnostics = Diagnostics(
             out[tick_kernel.OBJECT_ERROR],
@@ -353,9 +375,9 @@ def _sample_arrays(
     des_accel: object,
 ) -> bool:
     """The arrays the contact estimator in ``mode`` reads before the compiled tick are
-    float64 numpy arrays of the right shapes (their values the kernel checks). In mode fd1 it
-    reads none: the kernel takes the difference (the twist's dtype and dimensions are checked
-    with the kernel's other arguments)."""
+    float64 numpy arrays of the right shapes (their values the kernel checks). In modes fd1
+    and observer it reads none: the kernel takes the difference or the observer's update (the
+    arrays' dtypes and dimensions are checked with the kernel's other arguments)."""
     if mode is _FD3:
         return _is_float64(twist, (6,))
     if mode is _DESIRED:

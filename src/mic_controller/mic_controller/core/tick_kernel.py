@@ -10,7 +10,8 @@ kernel says it cannot decide (its status):
 
 - ``BAD_SHAPE``: an array of the wrong shape, or an index out of range (the reference names
   a measurement of the wrong shape; an arm's kernel constants it does not read);
-- ``NONFINITE_INPUT``: a measurement or reference is not finite (the reference names it);
+- ``NONFINITE_INPUT``: a measurement or reference is not finite (the reference names it),
+  or the momentum observer's state is not;
 - ``DAMPING``: an arm's J H^-1 J^T needs the damped inverse (near a singularity), or is not
   positive definite -- the reference's eigen-decomposition path;
 - ``HALF_TURN``: an orientation error within 0.02 rad of a half turn, where SO(3)'s log
@@ -26,9 +27,11 @@ kernel says it cannot decide (its status):
 What the kernel covers, the controller checks before calling it (see
 ``kernel_adapter.CompiledTick._compiled_step``): the grasp distribution solved once in the body
 frame, an estimator without a low-pass filter that models the controller's own object (or
-``exact``), float64 arrays of the right shapes. tests/core/test_tick_kernel.py holds the
-kernel to the reference on every law, estimator mode, squeeze, task-axis subset, tool
-offset and joint order.
+``exact``), float64 arrays of the right shapes. Of the estimator, the kernel computes Eq. 21
+from an acceleration estimate (fd1's difference itself), or the momentum observer's update
+(mode ``observer``, core.estimator), or takes the exact contact wrench.
+tests/core/test_tick_kernel.py holds the kernel to the reference on every law, estimator
+mode, squeeze, task-axis subset, tool offset and joint order.
 
 Frames and units as in laws.py: world frame, twists (linear [m/s], angular [rad/s]),
 wrenches (force [N], moment [N m]), errors desired minus measured.
@@ -82,31 +85,41 @@ PER_ARM = (
 
 # Contact wrench F_c_hat: given (estimator mode exact), or Eq. 21 from the acceleration
 # estimate x_hat'' given in ``accel_estimate``, or Eq. 21 with x_hat'' by Eq. 20's first form,
-# (x' - x'_prev) / dt (estimator mode fd1): ``accel_estimate`` then holds x'_prev.
+# (x' - x'_prev) / dt (estimator mode fd1): ``accel_estimate`` then holds x'_prev; or the
+# momentum observer's r_k (estimator mode observer, core.estimator) from its state in
+# ``observer`` and ``dt`` [s] since its last sample, or its start at this sample (p_0).
 CONTACT_GIVEN = 0
 CONTACT_EQ21 = 1
 CONTACT_EQ21_FD1 = 2
+CONTACT_OBSERVER = 3
+CONTACT_OBSERVER_START = 4
+# The observer state the kernel reads (estimator.ContactEstimator.observer_state): K_O
+# [1/s], then p_0, S and r_{k-1}, 6 each.
+OBSERVER_SIZE = 19
 
 # SO(3) log: beyond this angle [rad] the reference (pin.log3) decides.
 HALF_TURN_MARGIN = 0.02
 
 
 # The float buffer's object level, 6 entries each (see Layout): e, e', a_obj, F_c_hat, w_req,
-# and the acceleration estimate x_hat''; the arms' rows from OBJECT.
+# and the acceleration estimate x_hat''; the momentum observer's new state (p_0, S, r: 18,
+# written in the observer's modes only); the arms' rows from OBJECT.
 OBJECT_ERROR = slice(0, 6)
 OBJECT_ERROR_RATE = slice(6, 12)
 ACCEL_COMMANDED = slice(12, 18)
 CONTACT_WRENCH = slice(18, 24)
 OBJECT_WRENCH = slice(24, 30)
 ACCEL_ESTIMATE = slice(30, 36)
-OBJECT = 36
+OBSERVER_STATE = slice(36, 54)
+OBJECT = 54
 
 
 class Layout:
     """Where each output lies in the kernel's float buffer, for arms with ``nvs`` joints.
 
     Object level, 6 entries each: e, e', a_obj, F_c_hat, w_req, the acceleration estimate
-    x_hat'' the contact wrench was computed from (Eq. 21; zeros when it is given); then 6n
+    x_hat'' the contact wrench was computed from (Eq. 21; zeros when it is given or
+    observed); the momentum observer's new p_0, S and r (18, its modes only); then 6n
     each: F_e_req, F_e_int, the end-effector errors and their rates; then the efforts (sum of
     nv) saturated, then unsaturated, from ``efforts_at``. ``arms`` holds, for each arm, its
     slices of the saturated and of the unsaturated efforts in the float buffer and of the
@@ -241,6 +254,7 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
     wrenches,
     contact_given,
     accel_estimate,
+    observer,
     r_body,
     rotation_object_to_grasp,
     qs,
@@ -284,6 +298,7 @@ def _shapes_fit(  # type: ignore[no-untyped-def]
         and des_accel.shape[0] == 6
         and contact_given.shape[0] == 6
         and accel_estimate.shape[0] == 6
+        and observer.shape[0] == OBSERVER_SIZE
     ):
         return False
     for i in range(n):
@@ -414,6 +429,55 @@ def _rotate_triples(x: np.ndarray, R: np.ndarray, transpose: bool, y: np.ndarray
 
 
 @njit(cache=True)
+def _observe(  # type: ignore[no-untyped-def]
+    start,
+    observer,
+    dt,
+    mass,
+    twist,
+    Iw0,
+    Iw1,
+    Iw2,
+    wrenches,
+    R,
+    G_bT,
+    F_o,
+    F_e_meas,
+    triples,
+    net,
+    state,
+    F_c,
+):
+    """The momentum observer (core.estimator, mode observer): F_c = r_k and its new p_0, S,
+    r into ``state`` (18), from ``observer`` (K_O, p_0, S, r_{k-1}), the momentum
+    p = (m v, I_world w) (I_world w: Iw0-2) and G F_e,meas = B G_b D^T F_e,meas (Eq. 4b,
+    into ``net``; F_e_meas and triples: scratch); at ``start``, p_0 = p, S = 0, r = 0. False
+    where it cannot decide: a non-finite state, or ``dt`` not positive (cannot be: the
+    estimator restarts when time does not advance)."""
+    state[0], state[1], state[2] = mass * twist[0], mass * twist[1], mass * twist[2]
+    state[3], state[4], state[5] = Iw0, Iw1, Iw2
+    if start:
+        state[6:] = 0.0
+        F_c[:] = 0.0
+        return True
+    if not (dt > 0.0 and _finite(observer)):
+        return False
+    for i in range(len(wrenches)):
+        F_e_meas[6 * i : 6 * i + 6] = wrenches[i]
+    _rotate_triples(F_e_meas, R, True, triples)
+    _mtv(G_bT, triples, net)
+    _rotate_triples(net, R, False, net)
+    K = observer[0]
+    for k in range(6):
+        p0, p = observer[1 + k], state[k]
+        integral = observer[7 + k] + (net[k] + F_o[k] + observer[13 + k]) * dt
+        r = K * (p - p0 - integral)
+        state[k], state[6 + k], state[12 + k] = p0, integral, r
+        F_c[k] = r
+    return True
+
+
+@njit(cache=True)
 def _cholesky_inverse(A: np.ndarray, L: np.ndarray, Li: np.ndarray, inverse: np.ndarray) -> bool:
     """inverse = A^-1 of a symmetric positive-definite A through A = L L^T (L and its
     inverse Li: scratch, of A's shape, lower triangles only); False if A is not."""
@@ -463,6 +527,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     contact_given,
     accel_estimate,
     dt,
+    observer,
     mass,
     object_model,
     distribution,
@@ -486,8 +551,10 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
 
     ``contact_mode`` (CONTACT_*) says what ``contact_given`` (F_c_hat, CONTACT_GIVEN) and
     ``accel_estimate`` (x_hat'', or the previous twist for CONTACT_EQ21_FD1, with ``dt`` [s]
-    since it) hold. The object: its mass [kg] and ``object_model`` ((4 + n) x 3): gravity
-    [m/s^2], the body-frame inertia [kg m^2], then the grasp points r_com_to_grasp_body [m]
+    since it) hold; ``observer`` (OBSERVER_SIZE) is the momentum observer's state
+    (CONTACT_OBSERVER, with ``dt`` [s] since its last sample; read in that mode only). The
+    object: its mass [kg] and ``object_model`` ((4 + n) x 3): gravity [m/s^2], the
+    body-frame inertia [kg m^2], then the grasp points r_com_to_grasp_body [m]
     the grasp distribution was solved for; ``distribution`` (6n x (12 + 6n)): G_b^T, G#_b and
     (1 - G#_b G_b) of the body-frame grasp distribution side by side; ``squeeze_body`` (6n):
     F_int in the body frame, empty for none; ``impedances`` (6 x 6 x 6): the object's M_des^-1,
@@ -518,6 +585,7 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
         wrenches,
         contact_given,
         accel_estimate,
+        observer,
         r_body,
         rotation_object_to_grasp,
         qs,
@@ -597,11 +665,34 @@ def tick(  # type: ignore[no-untyped-def]  # noqa: PLR0911 - a status per reason
     for i in range(3):
         F_o[i] = mass * object_model[0, i]
 
-    # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b).
+    # Contact wrench: given, or Eq. 21 with G F_e,meas = B G_b D^T F_e,meas (Eq. 4b), or the
+    # momentum observer with that G F_e,meas.
     accel, F_c = out[ACCEL_ESTIMATE], out[CONTACT_WRENCH]
     if contact_mode == CONTACT_GIVEN:
         accel[:] = 0.0
         F_c[:] = contact_given
+    elif contact_mode >= CONTACT_OBSERVER:  # CONTACT_OBSERVER or CONTACT_OBSERVER_START
+        if not _observe(
+            contact_mode == CONTACT_OBSERVER_START,
+            observer,
+            dt,
+            mass,
+            twist,
+            Iw0,
+            Iw1,
+            Iw2,
+            wrenches,
+            R,
+            G_bT,
+            F_o,
+            F_e_meas,
+            triples,
+            net,
+            out[OBSERVER_STATE],
+            F_c,
+        ):
+            return NONFINITE_INPUT
+        accel[:] = 0.0
     else:
         if contact_mode == CONTACT_EQ21_FD1:  # Eq. 20, first form (estimator fd1)
             if not dt > 0.0:  # cannot be: the estimator restarts when time does not advance
@@ -817,7 +908,7 @@ def signature(n_arms: int) -> Signature:
     return i64(
         _F1, _B1, i64, i64,  # out, mask_out, law, contact_mode
         _F1, _F2, _F1, _F1, _F2, _F1, _F1,  # object and desired motion
-        _F1, _F1, f64,  # contact_given, accel_estimate, dt
+        _F1, _F1, f64, _F1,  # contact_given, accel_estimate, dt, observer
         f64, _F2, _F2, _F1,  # mass, object_model, distribution, squeeze_body
         _F3,  # impedances
         arms_f1, arms_f1, arms_f2,  # wrenches, r_body, rotation_object_to_grasp

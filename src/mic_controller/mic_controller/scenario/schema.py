@@ -17,7 +17,7 @@ import numpy as np
 
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 LAWS = ("mic", "oic", "impedance")
-ESTIMATORS = ("exact", "fd1", "fd2", "fd3", "desired", "commanded")
+ESTIMATORS = ("exact", "fd1", "fd2", "fd3", "desired", "commanded", "observer")
 
 
 @dataclass(frozen=True)

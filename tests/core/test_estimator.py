@@ -251,9 +251,9 @@ def test_the_observers_step_response_is_the_first_order_filters() -> None:
     K_O / (s + K_O): the discrete response 1 - (1 - K_O dt)^k to the integration's error,
     1 - exp(-K_O t) to within K_O dt / 5 (the docstring's bound), zero before the step. (The
     integration's error: ~1e-5 N m of angular momentum drift, the exponential map's.)"""
-    est = ContactEstimator(TUMBLER, "observer")
-    assert est.observer_gain == 50.0  # the documented default
-    K = est.observer_gain
+    assert ContactEstimator(TUMBLER, "observer").observer_gain == 200.0  # the documented default
+    K = 50.0  # K_O dt = 0.05: within the docstring's bound
+    est = ContactEstimator(TUMBLER, "observer", observer_gain=K)
     t, r = tumble(est, holding, stepped_contact, 0.3)
     k = np.round((t - STEP_AT) / DT)
     after = k > 0
@@ -329,7 +329,7 @@ def test_the_observer_restarts_on_reset_and_when_time_goes_back() -> None:
 def test_the_observers_noise_is_the_documented_fraction_of_fd1s() -> None:
     """At rest against a constant contact, with white noise on the twist (sigma_v) and on the
     net wrist wrench (sigma_F): the observer's noise is K_O m sigma_v sqrt(2 / (2 - a)) and
-    sigma_F sqrt(a / (2 - a)) (a = K_O dt) added in quadrature, ~0.15 N here (fd1: ~3 N)."""
+    sigma_F sqrt(a / (2 - a)) (a = K_O dt) added in quadrature, ~0.5 N here (fd1: ~3 N)."""
     rng = np.random.default_rng(5)
     sigma_v, sigma_F, n = 1e-3, 0.7, 20000
     obj = TUMBLER
@@ -348,7 +348,7 @@ def test_the_observers_noise_is_the_documented_fraction_of_fd1s() -> None:
     predicted = np.hypot(velocity_part, sigma_F * np.sqrt(a / (2.0 - a)))
     np.testing.assert_allclose(observed[:, :3].std(axis=0), predicted, rtol=0.1)
     assert np.abs(observed.mean(axis=0)).max() < 0.05  # unbiased
-    assert observed[:, :3].std() < 0.06 * fd1[:, :3].std()
+    assert observed[:, :3].std() < 0.2 * fd1[:, :3].std()
 
 
 def test_bad_observer_settings_are_refused() -> None:

@@ -432,7 +432,7 @@ def test_a_bad_scenario_file_stops_the_node_with_one_clear_line(
             "status_period_ticks:=abc",
             "parameter 'status_period_ticks' must be an integer, got 'abc'",
         ),
-        ("mode:=7", "parameter 'mode': Trying to set parameter"),
+        ("mode:=7", "parameter 'mode' must be a string, got 7"),
         ("clock_period_ticks:=0", "parameter 'clock_period_ticks' must be >= 1, got 0"),
         ("mode:=fast", "parameter 'mode' must be lockstep or realtime, got 'fast'"),
         ("wait:=spin", "parameter 'wait' must be sleep or poll, got 'spin'"),

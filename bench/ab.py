@@ -1,9 +1,10 @@
 """Interleaved A/B runs of the loop: this tree against another commit, on this machine.
 
-    python bench/ab.py --base REV [--pairs 6] [--seconds 4] [--json out.json]
+    python bench/ab.py --base REV [--head REV] [--pairs 6] [--seconds 4] [--json out.json]
 
-The base commit is checked out in a temporary git worktree and put first on PYTHONPATH (the
-workspace's messages and executables are shared: only the Python packages differ). Each pair
+The base commit (and ``--head``, if given: else the working tree) is checked out in a
+temporary git worktree and put first on PYTHONPATH (the workspace's messages and executables
+are shared: only the Python packages differ). Each pair
 runs the base and this tree back to back, in alternating order (ABBA...), so that the VM's
 drift over minutes falls on both alike. Per run:
 
@@ -69,7 +70,7 @@ def message_count(mcap: Path) -> int:
 
 def one_run(tree: Path | None, scenario: str, seconds: float, out: Path) -> dict[str, float]:
     env = environment(tree)
-    name = f"{scenario}_{'base' if tree else 'head'}"
+    name = f"{scenario}_{tree.name if tree else 'work'}"
     subprocess.run(
         [
             mic_run(),
@@ -113,21 +114,25 @@ def _find(tree: Any, key: str) -> Any:
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--base", required=True, help="the commit to compare against")
+    parser.add_argument("--head", default=None, help="the commit after (default: the work tree)")
     parser.add_argument("--pairs", type=int, default=6)
     parser.add_argument("--seconds", type=float, default=4.0, help="sim time of each run [s]")
     parser.add_argument("--json", type=Path, default=None)
     args = parser.parse_args()
     with tempfile.TemporaryDirectory(prefix="mic_ab_") as tmp:
         base = Path(tmp) / "base"
-        subprocess.run(
-            ["git", "-C", str(REPO), "worktree", "add", "--detach", str(base), args.base],
-            check=True,
-            capture_output=True,
-        )
+        head = Path(tmp) / "head" if args.head else None
+        for tree, rev in ((base, args.base), (head, args.head)):
+            if tree is not None:
+                subprocess.run(
+                    ["git", "-C", str(REPO), "worktree", "add", "--detach", str(tree), rev],
+                    check=True,
+                    capture_output=True,
+                )
         try:
             pairs: list[dict[str, dict[str, float]]] = []
             for i in range(args.pairs):
-                order = [("base", base), ("head", None)]
+                order = [("base", base), ("head", head)]
                 if i % 2:
                     order.reverse()
                 pair: dict[str, dict[str, float]] = {}
@@ -139,12 +144,16 @@ def main() -> int:
                 pairs.append(pair)
                 print(f"pair {i + 1}/{args.pairs}: " + json.dumps(pair), flush=True)
         finally:
-            subprocess.run(
-                ["git", "-C", str(REPO), "worktree", "remove", "--force", str(base)],
-                check=False,
-                capture_output=True,
-            )
-    print(f"\nafter / before, {args.pairs} interleaved pairs against {args.base}:")
+            for tree in (base, head):
+                if tree is not None:
+                    subprocess.run(
+                        ["git", "-C", str(REPO), "worktree", "remove", "--force", str(tree)],
+                        check=False,
+                        capture_output=True,
+                    )
+    print(
+        f"\nafter / before, {args.pairs} interleaved pairs, {args.base} -> {args.head or 'work tree'}:"
+    )
     summary = {}
     for key in pairs[0]["head"]:
         ratios = [p["head"][key] / p["base"][key] for p in pairs]

@@ -13,9 +13,9 @@ Topics (see mic_controller.topics for the full contract):
 
 QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and a
 slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile
-durability. (A depth of 1000 on what the bridge publishes cost 11-14 MB of resident memory in
-each of sim_node and mic_record, and real time went 3.5-5.1 -> 8.7-11.1 % late ticks in 60 s
-runs.) /clock is reliable too, which rclpy's best-effort /clock subscription accepts.
+durability (a deeper queue costs memory in the bridge and the recorder, and late ticks in
+real time: bench/HISTORY.md). /clock is reliable too, which rclpy's best-effort /clock
+subscription accepts.
 /sim/status is transient local with a depth of 10: a subscriber that joins late (mic_run's,
 after a short run) gets the last statuses.
 

@@ -204,12 +204,13 @@ def tumble(
     duration: float,
     twist: np.ndarray | None = None,
     t0: float = 0.0,
+    sample_every: int = 1,
 ) -> tuple[np.ndarray, np.ndarray]:
     """Sample times and ``est``'s estimates of the 6-D object TUMBLER, RK4-integrated at
     0.1 ms between 1 ms samples under the wrist wrench ``applied`` (G F_e) and the contact
     wrench ``contact`` (both functions of time, held over each 1 ms interval at their value
     at its end, as a wrist sensor sampled at the end of the interval sees them); the estimator
-    is given ``applied`` exactly."""
+    is given ``applied`` exactly, every ``sample_every`` samples."""
     obj = TUMBLER
     h, steps_per_sample = 1e-4, 10
     p, R = np.zeros(3), np.eye(3)
@@ -217,9 +218,10 @@ def tumble(
     times, estimates = [], []
     for k in range(round(duration / DT) + 1):
         t = t0 + k * DT
-        sample = ObjectSample(t, p.copy(), R.copy(), x_dot.copy())
-        times.append(t)
-        estimates.append(est.estimate(sample, applied(t), np.zeros(6), np.zeros(6)))
+        if k % sample_every == 0:
+            sample = ObjectSample(t, p.copy(), R.copy(), x_dot.copy())
+            times.append(t)
+            estimates.append(est.estimate(sample, applied(t), np.zeros(6), np.zeros(6)))
         net = applied(t + DT) + contact(t + DT) + obj.gravity_wrench()
         for _ in range(steps_per_sample):  # RK4 on the twist, exponential map on R
             k1 = obj.acceleration(R, x_dot[3:], net)
@@ -324,6 +326,19 @@ def test_the_observer_restarts_on_reset_and_when_time_goes_back() -> None:
     _, r_back = tumble(est, holding, constant, 0.1, fast, t0=0.0)
     np.testing.assert_array_equal(r_back[0], 0.0)
     np.testing.assert_allclose(r_back, r, atol=1e-12)
+
+
+def test_a_gap_longer_than_the_time_constant_gives_the_mean_contact_over_it() -> None:
+    """Samples 30 ms apart (K_O dt = 6) while a contact comes on 10 ms before the end of a
+    gap: r is the mean contact wrench over each gap (K_O dt = 1, fd1's difference of the
+    momentum), a third of it and then all of it, not the forward-Euler step's overshoot
+    (twice the contact)."""
+    est = ContactEstimator(TUMBLER, "observer")
+    t, r = tumble(est, holding, stepped_contact, 0.15, sample_every=30)
+    np.testing.assert_allclose(t[:3], [0.0, 0.03, 0.06])
+    np.testing.assert_allclose(r[1], 0.0, atol=2e-5)
+    np.testing.assert_allclose(r[2], CONTACT / 3.0, atol=2e-5)  # on for 10 of the 30 ms
+    np.testing.assert_allclose(r[3:], np.tile(CONTACT, (len(r) - 3, 1)), atol=2e-5)
 
 
 def test_the_observers_noise_is_the_documented_fraction_of_fd1s() -> None:

@@ -261,10 +261,10 @@ def assert_same_observer(compiled: CooperativeController, reference: Cooperative
 
 def test_the_kernels_observer_is_the_estimators_through_restarts_and_fallbacks() -> None:
     """Mode observer's update is the kernel's: the same estimate and observer state as the
-    estimator's numpy, tick after tick (100 ticks, r far from zero), through a reset(), a
-    restart of the sensor stream (time back to the start) and ticks the reference computes
-    for the compiled controller (a singular arm, a half-turn error): its state carries on
-    from either path."""
+    estimator's numpy, tick after tick (r far from zero), through a gap in the samples longer
+    than 1 / K_O, a reset(), a restart of the sensor stream (time back to the start) and
+    ticks the reference computes for the compiled controller (a singular arm, a half-turn
+    error): its state carries on from either path."""
     compiled, reference = make_pair(mode="observer")
     ticks = list(inputs(reference, 100))
     singular = _bad(ticks[41], q=np.zeros(7))  # the reference's damped inverse
@@ -277,7 +277,8 @@ def test_the_kernels_observer_is_the_estimators_through_restarts_and_fallbacks()
     )
     plan: list[tuple[ControllerInput | None, bool]] = [(inp, True) for inp in ticks[:40]]
     plan += [(ticks[40], True), (singular, False), (half_turn, False)]
-    plan += [(inp, True) for inp in ticks[43:70]]
+    plan += [(inp, True) for inp in ticks[43:55]]
+    plan += [(inp, True) for inp in ticks[62:70]]  # a gap of 8 ms, K_O dt > 1
     plan += [(None, True)]  # reset()
     plan += [(inp, True) for inp in ticks[70:85]]
     plan += [(inp, True) for inp in ticks[:15]]  # time back to the start: a restart

@@ -58,8 +58,12 @@ and the discrete step response is within 0.21 K_O dt of the continuous one (for
 K_O dt <= 0.2). A low-pass filter after the observer adds its lag in the loop: dual_arm_box
 oscillates with K_O = 200 and a 50 Hz filter.
 
-The observer restarts (p_0 is the next sample) on :meth:`ContactEstimator.reset` and when
-time does not advance (a restart of the sensor stream).
+A gap in the samples longer than 1 / K_O (K_O dt > 1, where the update above would overshoot
+by K_O dt - 1) takes K_O dt = 1 instead: r_k = (p_k - p_{k-1}) / dt - G F_e,meas,k - F_o,
+the mean contact wrench over the gap (with p_{k-1} = p_0 + S_{k-1} + r_{k-1} / K_O), and
+S_k = p_k - p_0 - r_k / K_O, so that r_k = K_O (p_k - p_0 - S_k) still holds. The observer
+restarts (p_0 is the next sample) on :meth:`ContactEstimator.reset` and when time does not
+advance (a restart of the sensor stream).
 
 Any mode but ``exact`` can be followed by a Butterworth low-pass filter (scipy) on the
 estimate (the observer's own r_{k-1} stays the unfiltered one).
@@ -283,8 +287,13 @@ class ContactEstimator:
             integral[:] = 0.0
             r[:] = 0.0
             return np.zeros(6)
-        integral += (ee_wrench_net + gravity_wrench + r) * dt
-        r[:] = state[0] * (momentum - p0 - integral)
+        gain = state[0]
+        if gain * dt <= 1.0:
+            integral += (ee_wrench_net + gravity_wrench + r) * dt
+            r[:] = gain * (momentum - p0 - integral)
+        else:  # a gap: the mean contact wrench over it, p_{k-1} = p_0 + S_{k-1} + r_{k-1} / K_O
+            r[:] = (momentum - p0 - integral - r / gain) / dt - (ee_wrench_net + gravity_wrench)
+            integral[:] = momentum - p0 - r / gain
         return r.copy()
 
     @property

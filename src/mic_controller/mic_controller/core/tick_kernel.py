@@ -448,7 +448,8 @@ def _observe(  # type: ignore[no-untyped-def]
     state,
     F_c,
 ):
-    """The momentum observer (core.estimator, mode observer): F_c = r_k and its new p_0, S,
+    """The momentum observer (core.estimator, mode observer, a gap in the samples longer than
+    1 / K_O included): F_c = r_k and its new p_0, S,
     r into ``state`` (18), from ``observer`` (K_O, p_0, S, r_{k-1}), the momentum
     p = (m v, I_world w) (I_world w: Iw0-2) and G F_e,meas = B G_b D^T F_e,meas (Eq. 4b,
     into ``net``; F_e_meas and triples: scratch); at ``start``, p_0 = p, S = 0, r = 0. False
@@ -468,10 +469,15 @@ def _observe(  # type: ignore[no-untyped-def]
     _mtv(G_bT, triples, net)
     _rotate_triples(net, R, False, net)
     K = observer[0]
+    gap = not K * dt <= 1.0  # the mean contact wrench over the gap (core.estimator)
     for k in range(6):
-        p0, p = observer[1 + k], state[k]
-        integral = observer[7 + k] + (net[k] + F_o[k] + observer[13 + k]) * dt
-        r = K * (p - p0 - integral)
+        p0, p, r_prev = observer[1 + k], state[k], observer[13 + k]
+        if gap:
+            r = (p - p0 - observer[7 + k] - r_prev / K) / dt - (net[k] + F_o[k])
+            integral = p - p0 - r / K
+        else:
+            integral = observer[7 + k] + (net[k] + F_o[k] + r_prev) * dt
+            r = K * (p - p0 - integral)
         state[k], state[6 + k], state[12 + k] = p0, integral, r
         F_c[k] = r
     return True

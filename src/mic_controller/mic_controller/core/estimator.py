@@ -35,15 +35,17 @@ the forward-Euler form of r' = K_O (F_c - r): F_c seen through the first-order l
 K_O / (s + K_O), from the measured twist and rotation (p_k = M(R_k) x'_k) and the wrist
 wrenches, differentiating nothing. For a contact wrench constant from t_0,
 r_k = F_c (1 - (1 - K_O dt)^k): F_c (1 - exp(-K_O t)) to within K_O dt / 5 of F_c (for
-K_O dt <= 0.1). The signs are Eq. 21's: with exact measurements r converges to the F_c of ``exact``.
+K_O dt <= 0.1). The signs are Eq. 21's: with exact measurements r converges to the F_c of
+``exact``.
 
 K_O (``observer_gain`` [1/s]) is the observer's bandwidth [rad/s] (corner K_O / 2 pi Hz) and
 1 / K_O its time constant. Noise enters r as about K_O m sigma_v from velocity noise sigma_v
 (fd1's difference gives sqrt(2) m sigma_v / dt: K_O dt / sqrt(2) as much) and as
 sigma_F sqrt(K_O dt / 2) from the net wrist-wrench noise sigma_F; a contact wrench rising at
-a rate F_c' is seen F_c' / K_O late. K_O dt = 1 is fd1's difference, of the momentum; K_O dt
-must be at most 1 (beyond, the discrete observer overshoots; beyond 2 it diverges), so
-``observer_gain`` is refused above ``sample_rate_hz``.
+a rate F_c' is seen F_c' / K_O late. K_O dt = 1 is fd1's difference, of the momentum. At the
+nominal rate K_O dt must be at most 1 (beyond, forward Euler overshoots; beyond 2 it
+diverges), so ``observer_gain`` is refused above ``sample_rate_hz``; a longer gap at run
+time is taken as below.
 
 The estimate is fed back (Eq. 10, 15b), and in the loop its lag can destabilise the contact:
 K_O must be well above the frequency [rad/s] of the contact's oscillation. The default,
@@ -54,7 +56,7 @@ object 1e-4 m, 1e-4 rad, 1e-3 m/s), K_O = 100 gives a 21 N peak-to-peak contact 
 the last 30 % of the run, 150 and above 0.6 N (fd1: 0.55 N); the estimate error over the
 contact phase is 0.97 N RMS at 200 (fd1: 5.1 N; 300: 1.3 N, as velocity noise grows). For
 the 2 kg box the noise terms above are 0.4 N and 0.2 N (fd1: ~3 N); at 1 kHz K_O dt = 0.2,
-and the discrete step response is within 0.21 K_O dt of the continuous one (for
+and the discrete step response is within 0.21 K_O dt of F_c of the continuous one (for
 K_O dt <= 0.2). A low-pass filter after the observer adds its lag in the loop: dual_arm_box
 oscillates with K_O = 200 and a 50 Hz filter.
 

@@ -99,5 +99,6 @@ def test_the_status_bits_are_those_of_mic_state() -> None:
         "STATUS_GRASP_REGULARIZED",
         "STATUS_JACOBIAN_DAMPED",
         "STATUS_NONFINITE_OUTPUT",
+        "STATUS_HOLD",
     ):
         assert getattr(safe_step, name) == getattr(MicState, name), name

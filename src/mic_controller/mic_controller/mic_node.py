@@ -160,8 +160,12 @@ class MicNode(Node):
         )
 
     def _on_set_parameters(self, params: list[Parameter]) -> Any:
-        """Gains change live (from the next tick); anything else is refused with the reason."""
+        """Gains change live (from the next tick), and ``enabled`` stops or resumes the law;
+        anything else is refused with the reason."""
         result, values = live_update(SPEC, params)
+        enabled = values.pop("enabled", None)
+        if enabled is not None:
+            (self.cycle.envelope.resume if enabled else self.cycle.envelope.stop)()
         if not values:
             return result
         try:
@@ -175,6 +179,17 @@ class MicNode(Node):
             self.controller.ee_gains = new["ee"]
         self.get_logger().info(f"gains changed: {', '.join(p.name for p in params)}")
         return result
+
+    def wind_down(self) -> float:
+        """On SIGINT: ramp out to a gravity hold first (``ramp_out_s``); the wall time that
+        may take [s] (the ramp is in sensor time, and needs ticks)."""
+        if self.config.cycle.envelope.ramp_out_s <= 0.0 or self.cycle.gate.last_tick_ns < 0:
+            return 0.0
+        self.cycle.envelope.stop()
+        return 2.0 * self.config.cycle.envelope.ramp_out_s + 1.0
+
+    def wound_down(self) -> bool:
+        return self.cycle.envelope.held
 
     # ----------------------------------------------------------------- outputs (rules.tick_cycle.Outputs)
     def send(self, stamp: int, result: StepResult, compute_s: float) -> None:

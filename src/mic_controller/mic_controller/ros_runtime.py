@@ -6,6 +6,7 @@ import gc
 import math
 import signal
 import sys
+import time
 from collections.abc import Callable, Sequence
 from typing import Any
 
@@ -212,7 +213,9 @@ def run_node(
     """Create the node from ``make_node`` and spin it until SIGINT or SIGTERM.
 
     Returns the process exit status: 0 on a signal-requested shutdown, 2 when the node could
-    not start (:class:`StartupError`, printed as one line). The node is destroyed and the
+    not start (:class:`StartupError`, printed as one line). A node with ``wind_down()``
+    (returning the wall seconds it may need) and ``wound_down()`` is spun on after the signal
+    until it is done. The node is destroyed and the
     rclpy context shut down on every path.
     """
     stop = init_ros(args)
@@ -226,6 +229,13 @@ def run_node(
             executor.spin_once(timeout_sec=0.1)
             if on_tick is not None:
                 on_tick()
+        wind_down, wound_down = getattr(node, "wind_down", None), getattr(node, "wound_down", None)
+        if stop.requested and wind_down is not None and wound_down and rclpy.utilities.ok():
+            # A node that must finish something first (mic_node's ramp out to a gravity hold):
+            # spun until it says it is done, or for at most the wall time it asked for.
+            deadline = time.monotonic() + wind_down()
+            while time.monotonic() < deadline and not wound_down():
+                executor.spin_once(timeout_sec=0.05)
     except StartupError as exc:
         print(str(exc), file=sys.stderr)
         return 2

@@ -9,6 +9,7 @@ uint32 STATUS_EFFORT_SATURATED = 4        # at least one joint effort was clippe
 uint32 STATUS_GRASP_REGULARIZED = 8       # G W^-1 G^T was ill-conditioned and regularized
 uint32 STATUS_JACOBIAN_DAMPED = 16        # an arm was near a singularity: damped inverse used
 uint32 STATUS_NONFINITE_OUTPUT = 32       # the law produced a non-finite effort: safe output sent
+uint32 STATUS_HOLD = 64                   # not the law's efforts alone: waiting for every end-effector to be on its grasp, ramping in or out, or holding after a stop
 
 # header.stamp: the sensor time this tick answers [s]; header.frame_id: the world frame.
 std_msgs/Header header

@@ -17,6 +17,7 @@ from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.laws import CooperativeController
 from mic_controller.core.trajectory import Trajectory
 from mic_controller.parameters import Param, ParameterError, ParamSpec
+from mic_controller.rules.envelope import EnvelopeConfig
 from mic_controller.rules.tick_cycle import CycleConfig
 from mic_controller.scenario import ESTIMATORS, LAWS, Scenario
 
@@ -98,6 +99,44 @@ SPEC = ParamSpec(
             "publishes them; sim_sensors: the simulation bridge's one-message tick "
             "(/sim/sensors), the same values in one message instead of 3 + n_arms",
             choices=("topics", "sim_sensors"),
+        ),
+        Param(
+            "grasp_tolerance_m",
+            "double",
+            0.02,
+            "the law commands only once every end-effector is this close to its grasp [m]; "
+            "before, gravity compensation",
+            minimum=0.0,
+        ),
+        Param(
+            "grasp_tolerance_rad",
+            "double",
+            0.1,
+            "the same for the end-effectors' orientation [rad]",
+            minimum=0.0,
+        ),
+        Param(
+            "ramp_in_s",
+            "double",
+            0.0,
+            "the law's efforts ramp in from gravity compensation over this sensor time [s]",
+            minimum=0.0,
+        ),
+        Param(
+            "ramp_out_s",
+            "double",
+            0.0,
+            "on a stop (SIGINT, or enabled set false) the efforts ramp out to a gravity hold "
+            "over this sensor time [s] before the node exits (SIGINT) or holds (enabled)",
+            minimum=0.0,
+        ),
+        Param(
+            "enabled",
+            "bool",
+            True,
+            "false: ramp out to a gravity hold and hold; true again: wait for the grasps and "
+            "ramp in; live-changeable",
+            live=True,
         ),
         Param(
             "wait_for_subscriber",
@@ -240,6 +279,13 @@ def configure(
             sensor_timeout_wall_s=values["sensor_timeout_wall_s"],
             sensor_period_ns=period_ns,
             wait_for_subscriber=values["wait_for_subscriber"],
+            envelope=EnvelopeConfig(
+                grasp_tolerance_m=values["grasp_tolerance_m"],
+                grasp_tolerance_rad=values["grasp_tolerance_rad"],
+                ramp_in_s=values["ramp_in_s"],
+                ramp_out_s=values["ramp_out_s"],
+                compensates_gravity=tuple(a.robot_compensates_gravity for a in scenario.arms),
+            ),
         ),
     )
     return config, controller, factory.trajectory(scenario.trajectory)

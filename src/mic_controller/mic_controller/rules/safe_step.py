@@ -30,6 +30,7 @@ STATUS_EFFORT_SATURATED = 4
 STATUS_GRASP_REGULARIZED = 8
 STATUS_JACOBIAN_DAMPED = 16
 STATUS_NONFINITE_OUTPUT = 32
+STATUS_HOLD = 64  # not the law's efforts alone: waiting for the grasps, a ramp, a stop's hold
 
 
 @dataclass

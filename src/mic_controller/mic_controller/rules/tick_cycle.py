@@ -22,7 +22,7 @@ from __future__ import annotations
 import itertools
 import time
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
@@ -30,6 +30,7 @@ import numpy as np
 from mic_controller import topics
 from mic_controller.core.laws import ArmState, ControllerInput, CooperativeController
 from mic_controller.core.trajectory import RigidMotion, Trajectory
+from mic_controller.rules.envelope import Envelope, EnvelopeConfig
 from mic_controller.rules.gate import TickGate
 from mic_controller.rules.log import Log, Once
 from mic_controller.rules.safe_step import SafeStep, StepResult
@@ -72,6 +73,7 @@ class CycleConfig:
     sensor_timeout_wall_s: float
     sensor_period_ns: int
     wait_for_subscriber: str  # a node name, or empty
+    envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)  # start, ramps, stop
 
 
 class TickCycle:
@@ -100,6 +102,7 @@ class TickCycle:
         self.counters = Counters()
         self.gate = TickGate(config.tick_source, bool(config.wait_for_subscriber))
         self.law = SafeStep(controller, log)
+        self.envelope = Envelope(config.envelope, controller, self.law, log)
         self.desired: RigidMotion | None = None
         # The desired motion at the next sensor stamp, sampled once a tick's command is out:
         # (stamp [ns], the trajectory sampled, its motion).
@@ -278,6 +281,9 @@ class TickCycle:
                 self.log.info(f"{topic}: fresh again: the law is back in control")
         result = self.law.step(
             lambda: self._inputs(stamp, arms_q, qdot_all), arms_q, bool(stale), stamp
+        )
+        result = self.envelope.shape(
+            stamp, result, arms_q, self.samples[topics.OBJECT_ODOM].value, self.config.arm_names
         )
         self.outputs.send(stamp, result, time.perf_counter() - started)
         self.counters.ticks += 1

@@ -112,6 +112,7 @@ def _arm(node: Node, base_dir: Path) -> ArmSpec:
         ),
         posture_stiffness=node.number("posture_stiffness", 0.0, minimum=0.0),
         posture_damping=node.number("posture_damping", 0.0, minimum=0.0),
+        robot_compensates_gravity=node.boolean("robot_compensates_gravity", False),
     )
 
 

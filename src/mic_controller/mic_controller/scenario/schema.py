@@ -37,6 +37,9 @@ class ArmSpec:
     ee_offset_rotation: np.ndarray
     posture_stiffness: float
     posture_damping: float
+    # The robot adds its own gravity torque to what it is sent (Franka FCI, KUKA FRI in torque
+    # mode): mic_node leaves it out of its efforts, sim_node's plant adds it (emulation).
+    robot_compensates_gravity: bool = False
 
 
 @dataclass(frozen=True)

@@ -50,6 +50,11 @@ class ChainPlant:
     def __init__(self, scenario: Scenario) -> None:
         if scenario.plant is None:
             raise PlantError("ChainPlant needs a plant: section of type chain_1dof")
+        if any(a.robot_compensates_gravity for a in scenario.arms):
+            raise PlantError(
+                "arms[].robot_compensates_gravity: the chain plant moves along a horizontal "
+                "axis and has no gravity torque to compensate"
+            )
         self.scenario = scenario
         self.time = 0.0
         spec = scenario.plant

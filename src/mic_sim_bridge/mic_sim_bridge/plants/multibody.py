@@ -114,6 +114,7 @@ class MultibodyPlant:
             )
         self._compliant = np.array([not g.rigid for g in scenario.grasps])
         self._compliant_arms = [int(i) for i in np.flatnonzero(self._compliant)]
+        self._own_gravity = any(a.spec.robot_compensates_gravity for a in self._arms)
         wall = scenario.obstacle
         self._wall_row = (
             np.concatenate([wall.position, wall.normal, [wall.stiffness, wall.damping]])
@@ -318,6 +319,8 @@ class MultibodyPlant:
         wrist joints if it acts at the physics rate). Each physics step: the actuators, the
         grasp springs and the wall (plant_kernel.substep_forces), then Bullet's step."""
         client, box, world = self._client, self._box, pb.WORLD_FRAME
+        if hold is None and self._own_gravity:
+            commands = self.own_gravity(commands)  # once a period, as a robot's 1 kHz loop
         contact_sum = np.zeros(6)
         penalty = self._wall_row.size > 0
         for _ in range(self.scenario.physics.substeps):
@@ -407,12 +410,8 @@ class MultibodyPlant:
             tau = -np.minimum(damping, self._stable_damping(arm)) * qdot
             if mode == "gravity":
                 movable = arm.movable
-                states = pb.getJointStates(arm.body, movable, physicsClientId=client)
-                q_all = [float(st[0]) for st in states]
+                q_all, g = self._gravity_torques(arm)
                 zeros = [0.0] * len(movable)
-                g = pb.calculateInverseDynamics(
-                    arm.body, q_all, zeros, zeros, physicsClientId=client
-                )
                 # calculateJacobian's point is relative to the URDF link frame (trap 6): the tool point.
                 J_lin, _ = pb.calculateJacobian(
                     arm.body,
@@ -429,6 +428,27 @@ class MultibodyPlant:
                 tau = tau + np.asarray(g)[index] + np.asarray(J_lin)[:, index].T @ share_base
             efforts.append(tau)
         return efforts
+
+    def _gravity_torques(self, arm: _Arm) -> tuple[list[float], list[float]]:
+        """(q, g(q)) of every movable joint of ``arm`` (URDF order), PyBullet's own model."""
+        client = self._client
+        states = pb.getJointStates(arm.body, arm.movable, physicsClientId=client)
+        q_all = [float(st[0]) for st in states]
+        zeros = [0.0] * len(arm.movable)
+        g = pb.calculateInverseDynamics(arm.body, q_all, zeros, zeros, physicsClientId=client)
+        return q_all, list(g)
+
+    def own_gravity(self, commands: list[np.ndarray]) -> list[np.ndarray]:
+        """``commands`` with the gravity torque that each arm whose robot compensates its own
+        gravity (``robot_compensates_gravity``) adds to what it is sent, at the current q."""
+        out = []
+        for arm, command in zip(self._arms, commands, strict=True):
+            total = command
+            if arm.spec.robot_compensates_gravity:
+                _, g = self._gravity_torques(arm)
+                total = command + np.asarray(g)[[arm.movable.index(j) for j in arm.joints]]
+            out.append(total)
+        return out
 
     def _stable_damping(self, arm: _Arm) -> np.ndarray:
         """The largest joint damping [N m s/rad] an explicit damper can apply per physics step

@@ -185,6 +185,22 @@ def test_a_heavier_box_than_the_controller_believes_is_recorded_and_mic_holds_it
     assert 20.0 < run["contact"]["fc_steady_n"] < 40.0
 
 
+def test_arms_that_compensate_their_own_gravity_close_the_same_loop(
+    procs: Processes, tmp_path: Path, dual_runs: dict[str, dict[str, Any]]
+) -> None:
+    """Both arms flagged robot_compensates_gravity: mic_node leaves their gravity out of
+    what it sends and the bridge adds PyBullet's (as Franka's FCI would). The closed loop is
+    the one without the flag, to the rounding of the two gravity models."""
+    flags = [f"--set=arms.{arm}.robot_compensates_gravity=true" for arm in ("left", "right")]
+    own = mic_run(procs, tmp_path, "dual_arm_box", "mic", *flags)
+    plain = dual_runs["mic"]
+    assert own["contact"]["fc_steady_n"] == pytest.approx(plain["contact"]["fc_steady_n"], rel=1e-6)
+    assert own["tracking"]["object_position_error_final_m"] == pytest.approx(
+        plain["tracking"]["object_position_error_final_m"], abs=1e-6
+    )
+    assert own["saturation"]["ticks_saturated"] == 0
+
+
 def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
     dual_runs: dict[str, dict[str, Any]],
 ) -> None:

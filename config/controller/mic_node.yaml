@@ -4,8 +4,9 @@ mic_node:
   ros__parameters:
     scenario: paper_1dof          # name in config/scenarios, or a YAML path
     law: mic                      # mic | oic | impedance
-    estimator: exact              # exact | fd1 | fd2 | fd3 | desired | commanded
+    estimator: exact              # exact | fd1 | fd2 | fd3 | desired | commanded | observer
     estimator_filter_hz: 0.0      # low-pass of the estimate [Hz]; 0 = none
+    observer_gain: 200.0          # estimator observer: bandwidth K_O [1/s], at most the control rate
     # Object impedance M_des e'' + k_d e' + k_p e = -F_c, diagonal over (x, y, z, rx, ry, rz).
     object_m_des: [100.0, 100.0, 100.0, 1.0, 1.0, 1.0]
     object_k_d: [700.0, 700.0, 700.0, 7.0, 7.0, 7.0]
@@ -22,4 +23,9 @@ mic_node:
     sensor_input: topics          # topics: /joint_states, wrist wrenches, /object/odom (real hardware);
                                   # sim_sensors: sim_node's /sim/sensors, one message per tick (mic_run)
     wait_for_subscriber: ""       # a node name (mic_run: mic_record): no command before it listens
+    grasp_tolerance_m: 0.02       # the law commands once every end-effector is this close to its grasp
+    grasp_tolerance_rad: 0.1      #   (and this in orientation); before, gravity compensation
+    ramp_in_s: 0.0                # the law's efforts ramp in from gravity compensation [s]
+    ramp_out_s: 0.0               # on SIGINT or enabled:=false, ramp out to a gravity hold [s]
+    enabled: true                 # live: false ramps out and holds, true waits for the grasps again
     use_sim_time: true

@@ -105,3 +105,17 @@ def test_a_parameter_that_differs_from_its_scenario_key_is_said_to_win() -> None
     assert lines[0] == "parameter law = 'oic' overrides the scenario's controller.law = 'mic'"
     assert lines[1].startswith("parameter object_k_p = (400.0, 400.0, 400.0, 1.0, 1.0, 1.0)")
     assert "controller.object_gains.k_p" in lines[1] and len(lines) == 2
+
+
+def test_the_observer_gain_comes_from_the_scenario_and_the_parameter_wins() -> None:
+    scenario = load_scenario("dual_arm_box")
+    values = SPEC.check(SPEC.defaults(scenario_defaults(scenario)))
+    assert values["observer_gain"] == scenario.controller.observer_gain == 200.0
+    values |= {"estimator": "observer", "observer_gain": 150.0}
+    _, controller, _ = configure(scenario, values)
+    assert controller.estimator.observer_gain == 150.0
+    values["observer_gain"] = (
+        5000.0  # above the 1 kHz control rate: the discrete observer overshoots
+    )
+    with pytest.raises(ValueError, match="observer_gain must be at most the sample rate"):
+        configure(scenario, values)

@@ -166,7 +166,7 @@ def test_overrides_do_not_change_the_file() -> None:
         (
             "controller.estimator=magic",
             "--set controller.estimator: must be one of exact, fd1, fd2, fd3, desired, "
-            "commanded, got 'magic'",
+            "commanded, observer, got 'magic'",
         ),
         ("controller.law=7", "--set controller.law: expected a non-empty string, got 7"),
         ("object.mass=-1", "--set object.mass: must be > 0, got -1"),

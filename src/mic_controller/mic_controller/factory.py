@@ -97,6 +97,7 @@ def controller(
             obj,
             estimator or ctl.estimator,
             filter_cutoff_hz=ctl.estimator_filter_hz,
+            observer_gain=ctl.observer_gain,
             sample_rate_hz=scenario.physics.control_rate_hz,
         ),
         law=Law.parse(law or ctl.law),

@@ -63,6 +63,14 @@ SPEC = ParamSpec(
             for name in GAIN_NAMES
         ),
         Param(
+            "observer_gain",
+            "double",
+            200.0,
+            "estimator observer: its bandwidth K_O [1/s] (at most the control rate); default: "
+            "the scenario's controller.observer_gain",
+            minimum=0.0,
+        ),
+        Param(
             "tick_source",
             "string",
             "sensors",
@@ -157,6 +165,7 @@ def scenario_defaults(scenario: Scenario) -> dict[str, Any]:
         "law": ctl.law,
         "estimator": ctl.estimator,
         "estimator_filter_hz": ctl.estimator_filter_hz or 0.0,
+        "observer_gain": ctl.observer_gain,
         "control_rate_hz": scenario.physics.control_rate_hz,
     }
     for prefix, spec in (("object", ctl.object_gains), ("ee", ctl.ee_gains)):
@@ -169,6 +178,7 @@ SCENARIO_KEYS = {
     "law": "controller.law",
     "estimator": "controller.estimator",
     "estimator_filter_hz": "controller.estimator_filter_hz",
+    "observer_gain": "controller.observer_gain",
     "control_rate_hz": "physics.control_rate_hz",
     **{
         f"{prefix}_{name}": f"controller.{prefix}_gains.{name}"
@@ -250,13 +260,15 @@ def configure(
             f"({period_ns * 1e-9:g} s), got {timeout_ns * 1e-9:g}"
         )
     object_gains, ee_gains = gains("object", values), gains("ee", values)
-    if values["estimator_filter_hz"] > 0.0:
-        scenario = replace(
-            scenario,
-            controller=replace(
-                scenario.controller, estimator_filter_hz=float(values["estimator_filter_hz"])
-            ),
-        )
+    filter_hz = values["estimator_filter_hz"]
+    scenario = replace(
+        scenario,
+        controller=replace(
+            scenario.controller,
+            estimator_filter_hz=float(filter_hz) if filter_hz > 0.0 else None,
+            observer_gain=float(values["observer_gain"]),
+        ),
+    )
     law, estimator = values["law"], values["estimator"]
     controller = factory.controller(scenario, law, estimator, object_gains, ee_gains)
     arm_joints = tuple(

@@ -13,6 +13,7 @@ from typing import Any
 
 import numpy as np
 
+from mic_controller.core.estimator import OBSERVER_GAIN
 from mic_controller.core.spatial import rotation_from_vector
 from mic_controller.scenario.files import resolve_resource
 from mic_controller.scenario.keys import Node, with_node
@@ -269,6 +270,9 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
             else None,
             squeeze_pairs=[(int(p[0]), int(p[1])) for p in pairs_raw],
             squeeze_forces=[float(f) for f in forces],
+            observer_gain=n.number(
+                "observer_gain", OBSERVER_GAIN, minimum=0.0, exclusive_minimum=True
+            ),
         )
 
     ctl = with_node(ctl_node, controller)

@@ -15,6 +15,8 @@ from typing import Any
 
 import numpy as np
 
+from mic_controller.core.estimator import OBSERVER_GAIN
+
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 LAWS = ("mic", "oic", "impedance")
 ESTIMATORS = ("exact", "fd1", "fd2", "fd3", "desired", "commanded", "observer")
@@ -171,6 +173,7 @@ class ControllerSpec:
     estimator_filter_hz: float | None
     squeeze_pairs: list[tuple[int, int]]
     squeeze_forces: list[float]
+    observer_gain: float = OBSERVER_GAIN  # estimator observer: its bandwidth K_O [1/s]
 
 
 @dataclass(frozen=True)

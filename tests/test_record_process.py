@@ -111,13 +111,17 @@ def test_rosbags_decodes_every_message_of_a_recording_ended_by_sigterm(
 
     decoded: dict[str, list[Any]] = {}
     with AnyReader([out], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        assert reader.message_count == sum(c.msgcount for c in reader.connections)
+        total = reader.message_count
+        assert total == sum(c.msgcount for c in reader.connections)
         for connection, _t, raw in reader.messages():
             decoded.setdefault(connection.topic, []).append(
                 reader.deserialize(raw, connection.msgtype)
             )
     for topic, count in published["published"].items():
         assert len(decoded[topic]) == count, topic
+    with AnyReader([tmp_path]) as folder:  # the folder opens as a bag (its metadata.yaml)
+        assert folder.message_count == total
+        assert sum(1 for _ in folder.messages()) == folder.message_count
     state = decoded["/mic/state"][7]  # a mic_msgs type, decoded from the recorded definition
     assert state.tick == 7 and list(state.arm_names) == ["left", "right"]
     assert list(state.effort_saturated[:4]) == [False, False, False, False]

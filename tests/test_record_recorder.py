@@ -1,5 +1,5 @@
-"""The recorder node in this process: it adapts to the publishers' QoS and never lets one
-message's failure end the recording."""
+"""The recorder node in this process: it adapts to the publishers' QoS, never lets one
+message's failure end the recording, and its timer writes a quiet recording's messages out."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ from rclpy.executors import SingleThreadedExecutor
 from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from mic_controller.analysis.mcap_reader import McapRun
+from mic_controller.analysis.mcap_reader import McapError, McapRun
 from mic_controller.recording.recorder import Recorder, RecorderConfigError, RecorderOptions
 
 pytestmark = pytest.mark.ros
@@ -50,7 +50,7 @@ def test_a_failing_message_is_counted_and_the_recording_goes_on(
         node_name="rec_errors",
         context=rclpy_context,
     )
-    real_write = recorder._writer.write_message
+    real_write = recorder._writer.write
     calls = {"n": 0}
 
     def flaky(*args: Any) -> None:
@@ -59,7 +59,7 @@ def test_a_failing_message_is_counted_and_the_recording_goes_on(
             raise OSError("disk hiccup")
         real_write(*args)
 
-    recorder._writer.write_message = flaky  # type: ignore[method-assign,assignment]
+    recorder._writer.write = flaky  # type: ignore[method-assign,assignment]
     node = rclpy.create_node("talker_errors", context=rclpy_context)
     pub = node.create_publisher(String, "/rec_test/errors", QoSProfile(depth=50))
     executor = SingleThreadedExecutor(context=rclpy_context)
@@ -146,3 +146,46 @@ def test_parameters_are_validated_once_naming_the_bad_value(
             context=rclpy_context,
         )
     assert not (tmp_path / "p.mcap").exists()
+
+
+def test_the_timer_writes_a_quiet_recording_out_within_the_chunk_age_limit(
+    rclpy_context: Context, tmp_path: Path
+) -> None:
+    """Three messages, then silence: within max_chunk_age_s (and a spin) they are in the file,
+    though no message arrives after them and the chunk is far from full."""
+    path = tmp_path / "quiet.mcap"
+    recorder = Recorder(
+        RecorderOptions(output=path, topics=("/rec_test/quiet",), max_chunk_age_s=0.1),
+        node_name="rec_quiet",
+        context=rclpy_context,
+    )
+    node = rclpy.create_node("talker_quiet", context=rclpy_context)
+    pub = node.create_publisher(String, "/rec_test/quiet", QoSProfile(depth=10))
+    executor = SingleThreadedExecutor(context=rclpy_context)
+    executor.add_node(recorder)
+
+    def on_disk() -> int:
+        try:
+            return len(recorded(path).get("/rec_test/quiet", []))
+        except McapError:  # nothing written yet
+            return 0
+
+    try:
+        spin_until(executor, recorder, lambda: pub.get_subscription_count() > 0)
+        time.sleep(0.3)
+        for i in range(3):
+            pub.publish(String(data=f"q{i}"))
+        spin_until(executor, recorder, lambda: recorder.message_count >= 3, timeout=5.0)
+        received = time.monotonic()
+        deadline = received + 2.0
+        while on_disk() < 3 and time.monotonic() < deadline:
+            executor.spin_once(timeout_sec=0.01)  # the timer only: no poll(), no message
+        written_after = time.monotonic() - received
+        assert on_disk() == 3, "the open chunk was never written out"
+        assert written_after < 0.1 + 0.2  # the limit, and slack for a loaded machine
+    finally:
+        recorder.close()
+        executor.shutdown()
+        recorder.destroy_node()
+        node.destroy_node()
+    assert (tmp_path / "metadata.yaml").is_file()

@@ -1,7 +1,7 @@
 """Synthetic recorded runs with known answers, written with mcap_ros2's writer (no ROS running).
 
 Each writer returns the answers the analysis must find. Message definitions come from the
-installed .msg files, concatenated as rosbag2 stores them. Log times start at
+typesys of the recorder (rosbags', with the installed mic_msgs), as mic_record stores them. Log times start at
 ``WALL0_NS`` and advance with the sim time; the effort commands arrive a known latency after
 the /joint_states they answer.
 """
@@ -17,7 +17,7 @@ from typing import Any
 from mcap.writer import CompressionType
 from mcap_ros2.writer import Writer
 
-from mic_controller.recording.rosbag2_layout import message_definition
+from mic_controller.recording.definitions import TypeCatalog
 
 WALL0_NS = 1_700_000_000_000_000_000
 TYPES = {
@@ -38,6 +38,9 @@ def _vec(x: float = 0.0, y: float = 0.0, z: float = 0.0) -> dict[str, float]:
     return {"x": x, "y": y, "z": z}
 
 
+_CATALOG = TypeCatalog()
+
+
 class RunWriter:
     """mcap_ros2's Writer with the suite's schemas registered on demand."""
 
@@ -54,7 +57,7 @@ class RunWriter:
         type_name = type_name or TYPES[topic]
         schema = self._schemas.get(type_name)
         if schema is None:
-            _, text = message_definition(type_name)
+            text = _CATALOG.definition(type_name)
             schema = self._schemas[type_name] = self._writer.register_msgdef(type_name, text)
         self._writer.write_message(topic, schema, msg, log_time=log_ns, publish_time=log_ns)
 

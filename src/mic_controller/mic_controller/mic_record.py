@@ -5,10 +5,12 @@
                [--ros-args -p scenario:=NAME ...]
 
 Without topics it records every topic, including those that appear later. SIGINT or
-SIGTERM closes the file with its summary and index and exits 0; a SIGKILL leaves every
-chunk written before it readable (chunks are small and written as soon as they are full or
-``--max-chunk-age`` old). Spins rclpy's EventsExecutor with a finite timeout (its
-``spin()`` ignores signals in this rclpy) and checks the stop flag between spins.
+SIGTERM closes the file with its summary and index, writes rosbag2's ``metadata.yaml``
+beside it (unless one is there already: the folder then opens as a bag) and exits 0; a
+SIGKILL leaves every chunk written before it readable (chunks are written as soon as they
+are full, and every ``--max-chunk-age`` by a timer). Spins rclpy's EventsExecutor with a
+finite timeout (its ``spin()`` ignores signals in this rclpy) and checks the stop flag
+between spins.
 """
 
 from __future__ import annotations
@@ -24,7 +26,7 @@ from rclpy.executors import ExternalShutdownException
 from rclpy.task import Future
 
 from mic_controller import exit_codes
-from mic_controller.recording.mcap_writer import DEFAULT_CHUNK_SIZE
+from mic_controller.recording.bag_writer import DEFAULT_CHUNK_SIZE, DEFAULT_MAX_CHUNK_AGE_S
 from mic_controller.recording.recorder import Recorder, RecorderOptions
 from mic_controller.ros_runtime import (
     StartupError,
@@ -67,7 +69,10 @@ def parser() -> argparse.ArgumentParser:
         help=f"chunk size [bytes] ({DEFAULT_CHUNK_SIZE})",
     )
     p.add_argument(
-        "--max-chunk-age", type=float, default=0.1, help="write a chunk out at the latest after [s]"
+        "--max-chunk-age",
+        type=float,
+        default=DEFAULT_MAX_CHUNK_AGE_S,
+        help=f"write the open chunk out this often [s] ({DEFAULT_MAX_CHUNK_AGE_S})",
     )
     p.add_argument("--qos-depth", type=int, default=1000, help="subscription queue depth")
     p.add_argument("--exclude", default="", help="regular expression of topics not to record")

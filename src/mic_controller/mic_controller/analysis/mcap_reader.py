@@ -1,74 +1,66 @@
-"""Read an MCAP run in file order, complete or truncated, in batches (no ROS).
+"""Read a recorded run in file order, complete or truncated, in batches (no ROS).
 
-The reader scans the data section record by record (memory-mapped, so a long run is not
-loaded at once) and hands out the messages in batches of at most ``batch_size`` messages,
-grouped by channel. A file whose writer was killed has no summary and may end inside a
-record: the scan stops at the last complete record and :class:`ReadReport` says how much
-was recovered. Chunks are decompressed (zstd, lz4) and their CRCs checked; a chunk that
-fails is skipped and counted.
+A run is an MCAP file, or a rosbag2 bag folder of MCAP files as ``ros2 bag info`` takes it
+(the files ``metadata.yaml`` lists; without one, the folder's only ``.mcap`` file), written by
+mic_record or by another rosbag2 writer. The messages come in batches of at most
+``batch_size``, grouped by channel (log times as a numpy column, the CDR bytes as a list),
+which the analysis decodes into columns (:mod:`mic_controller.wire.cdr`).
 
-Errors (:class:`McapError`): not an MCAP file, or nothing readable before the first
-message.
+What the ``mcap`` package does here: parse the records (``mcap.records``), decompress and
+CRC-check the chunks (``mcap.stream_reader.get_chunk_data_stream``), and read a complete
+file's header and summary (``SeekingReader``: schemas, channels, statistics, metadata).
+
+What is our own, because no library does it:
+
+- the recovery of truncated files: the data section is walked record by record; the walk
+  stops at the last complete record (a killed writer leaves no summary and may end inside a
+  record), skips and counts a chunk that fails its decompression or CRC, and
+  :class:`ReadReport` says how much was recovered. mcap's readers raise at the first of
+  either, and keep no account of what they had read;
+- cutting the messages out of a chunk into the per-channel batches, in one loop: mcap's
+  readers build a ``Message`` object per message, which alone takes longer than the whole
+  analysis (``bench/analysis.py`` measures both).
+
+Errors (:class:`McapError`): not an MCAP file or bag folder, or nothing readable before the
+first message.
 """
 
 from __future__ import annotations
 
-import mmap
 import os
 import struct
-import zlib
-from collections.abc import Iterator
-from dataclasses import dataclass, field
-from pathlib import Path
-from typing import Any
+from collections.abc import Generator, Iterator
+from dataclasses import dataclass, field, replace
+from io import BytesIO
+from pathlib import Path, PurePath
+from typing import BinaryIO
 
 import numpy as np
+import yaml
+from mcap.data_stream import ReadDataStream
+from mcap.exceptions import McapError as _McapLibraryError
+from mcap.opcode import Opcode
+from mcap.reader import SeekingReader
+from mcap.records import Channel, Chunk, Metadata, Schema
+from mcap.stream_reader import get_chunk_data_stream
 from numpy.typing import NDArray
 
-from mic_controller.recording.mcap_format import (
-    FOOTER_LENGTH,
-    MAGIC,
-    MESSAGE_BODY_HEAD,
-    RECORD_HEAD,
-    U16,
-    U32,
-    U64,
-    Op,
-    decompress,
-    read_string,
-    read_string_map,
-)
-
 DEFAULT_BATCH = 50_000  # messages per batch
-_CHUNK_HEAD_UNPACK = struct.Struct("<QQQI").unpack_from
-_FOOTER_UNPACK = struct.Struct("<QQI").unpack_from
-_TWO_U16 = struct.Struct("<HH").unpack_from
-_TWO_U64 = struct.Struct("<QQ").unpack_from
+BAG_METADATA_FILE = "metadata.yaml"
+MAGIC = b"\x89MCAP0\r\n"
+_HEAD = struct.Struct("<BQ")  # a record's opcode and body length
+_MESSAGE_HEAD = struct.Struct("<HIQQ").unpack_from  # channel, sequence, log and publish time
+_FOOTER_LENGTH = _HEAD.size + 20 + len(MAGIC)
+# What parsing a damaged record raises (mcap's EndOfFile among its errors; UnicodeDecodeError).
+_DAMAGED = (struct.error, ValueError, _McapLibraryError)
+
+# The Schema and Channel records as the mcap package gives them (ids unique over the run).
+SchemaInfo = Schema
+ChannelInfo = Channel
 
 
 class McapError(Exception):
-    """The file cannot be read as an MCAP run (the message says why, in one line)."""
-
-
-@dataclass(frozen=True)
-class SchemaInfo:
-    """A Schema record."""
-
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-@dataclass(frozen=True)
-class ChannelInfo:
-    """A Channel record."""
-
-    id: int
-    topic: str
-    schema_id: int
-    message_encoding: str
-    metadata: dict[str, str]
+    """The run cannot be read (the message says why, in one line)."""
 
 
 @dataclass
@@ -82,27 +74,27 @@ class ChannelBatch:
 
 @dataclass
 class ReadReport:
-    """What a scan found. ``complete``: data section, summary and footer all present."""
+    """What a scan found. ``complete``: every file has its data section, summary and footer."""
 
     path: Path
     file_size: int
     complete: bool = False
-    bytes_readable: int = 0  # length of the prefix that parsed as whole records
+    bytes_readable: int = 0  # the prefixes that parsed as whole records, summed over the files
     messages: int = 0
     corrupt_chunks: int = 0
     stop_reason: str = ""
     first_log_time: int | None = None
     last_log_time: int | None = None
-    summary_messages: int | None = None  # from the Statistics record, when present
+    summary_messages: int | None = None  # from the Statistics records, when every file has one
     per_channel: dict[int, int] = field(default_factory=dict)
 
     @property
     def truncated(self) -> bool:
-        """True when the file ends before its summary and footer (a killed writer)."""
+        """True when a file ends before its summary and footer (a killed writer)."""
         return not self.complete
 
     def describe(self) -> str:
-        """One line for a warning about a truncated file."""
+        """One line for a warning about a truncated run."""
         span = 0.0
         if self.first_log_time is not None and self.last_log_time is not None:
             span = (self.last_log_time - self.first_log_time) * 1e-9
@@ -115,8 +107,53 @@ class ReadReport:
         )
 
 
+def run_files(path: Path) -> list[Path]:
+    """The MCAP files of the run at ``path``: the file itself, or those of a bag folder."""
+    if not path.is_dir():
+        return [path]
+    meta = path / BAG_METADATA_FILE
+    if not meta.exists():
+        found = sorted(path.glob("*.mcap"))
+        if len(found) == 1:
+            return found
+        many = ", ".join(p.name for p in found) if found else "none"
+        raise McapError(f"{path}: a folder without {BAG_METADATA_FILE} and MCAP files: {many}")
+    try:
+        info = yaml.safe_load(meta.read_text())["rosbag2_bagfile_information"]
+        storage = info.get("storage_identifier", "")
+        names = [str(n) for n in info.get("relative_file_paths", [])]
+        compressed = str(info.get("compression_mode") or "none").lower() != "none"
+    except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as exc:
+        raise McapError(f"{meta}: not rosbag2 bag metadata ({type(exc).__name__}: {exc})") from None
+    if storage != "mcap":
+        raise McapError(f"{path}: a bag of storage {storage!r}; only MCAP bags can be read")
+    if compressed:
+        raise McapError(f"{path}: a bag with compressed files or messages: not read here")
+    files = [path / PurePath(name).name for name in names]
+    missing = [f.name for f in files if not f.is_file()]
+    if not files or missing:
+        raise McapError(f"{meta}: lists {', '.join(missing) or 'no files'}, not in {path}")
+    return files
+
+
+@dataclass
+class _File:
+    """One file of the run: where its data section starts, and its ids -> the run's."""
+
+    path: Path
+    size: int
+    data_start: int
+    has_footer: bool
+    schemas: dict[int, int] = field(default_factory=dict)
+    channels: dict[int, int] = field(default_factory=dict)
+
+
 class McapRun:
-    """One MCAP file opened for a scan. Use as a context manager."""
+    """One recorded run (an MCAP file or a bag folder) opened for a scan; a context manager.
+
+    ``schemas`` and ``channels`` are keyed by ids unique over the run: in a folder of several
+    files, the same topic of the same type is one channel.
+    """
 
     def __init__(self, path: str | os.PathLike[str], batch_size: int = DEFAULT_BATCH) -> None:
         self.path = Path(path)
@@ -125,28 +162,11 @@ class McapRun:
         self.channels: dict[int, ChannelInfo] = {}
         self.metadata: dict[str, dict[str, str]] = {}
         self.profile = ""
-        try:
-            size = self.path.stat().st_size
-            self._file = self.path.open("rb")
-        except OSError as exc:
-            raise McapError(f"{self.path}: cannot open ({exc.strerror or exc})") from None
-        self.report = ReadReport(self.path, size)
-        self._mm: Any = None
-        if size < len(MAGIC) + RECORD_HEAD.size:
-            self._file.close()
-            raise McapError(f"{self.path}: not an MCAP file ({size} bytes, too short)")
-        self._mm = mmap.mmap(self._file.fileno(), 0, access=mmap.ACCESS_READ)
-        if self._mm[: len(MAGIC)] != MAGIC:
-            self.close()
-            raise McapError(f"{self.path}: not an MCAP file (no MCAP magic at its start)")
-        op, length = RECORD_HEAD.unpack_from(self._mm, len(MAGIC))
-        body = len(MAGIC) + RECORD_HEAD.size
-        if op != Op.HEADER or body + length > size:
-            self.close()
-            raise McapError(f"{self.path}: corrupt MCAP file (no valid Header record)")
-        self.profile, _ = read_string(self._mm, body)
-        self._data_start = body + length
-        self._read_summary_metadata()
+        self._schema_ids: dict[tuple[str, str, bytes], int] = {}
+        self._channel_ids: dict[tuple[str, str, int], int] = {}
+        self._summary_messages: list[int] = []  # per file with a Statistics record
+        self._files = [self._open(p) for p in run_files(self.path)]
+        self.report = ReadReport(self.path, sum(f.size for f in self._files))
 
     def __enter__(self) -> McapRun:
         return self
@@ -155,107 +175,169 @@ class McapRun:
         self.close()
 
     def close(self) -> None:
-        """Release the file."""
-        if self._mm is not None:
-            self._mm.close()
-            self._mm = None
-        self._file.close()
+        """Nothing to release: each file is open only while it is read."""
+
+    # --- opening -----------------------------------------------------------------------
+    def _open(self, path: Path) -> _File:
+        """Check the header; read a complete file's summary (mcap's SeekingReader)."""
+        try:
+            f = path.open("rb")
+        except OSError as exc:
+            raise McapError(f"{path}: cannot open ({exc.strerror or exc})") from None
+        with f:
+            size = os.fstat(f.fileno()).st_size
+            if f.read(len(MAGIC)) != MAGIC:
+                raise McapError(f"{path}: not an MCAP file (no MCAP magic at its start)")
+            head = f.read(_HEAD.size)
+            op, length = _HEAD.unpack(head) if len(head) == _HEAD.size else (0, 0)
+            if op != Opcode.HEADER or f.seek(length, os.SEEK_CUR) > size:
+                raise McapError(f"{path}: corrupt MCAP file (no valid Header record)")
+            file = _File(path, size, len(MAGIC) + _HEAD.size + length, self._has_footer(f, size))
+            f.seek(0)
+            reader = SeekingReader(f)
+            self.profile = self.profile or reader.get_header().profile
+            if file.has_footer:
+                self._read_summary(reader, file)
+        return file
+
+    @staticmethod
+    def _has_footer(f: BinaryIO, size: int) -> bool:
+        if size < len(MAGIC) + _HEAD.size + _FOOTER_LENGTH:
+            return False
+        f.seek(size - _FOOTER_LENGTH)
+        tail = f.read(_FOOTER_LENGTH)
+        op, length = _HEAD.unpack_from(tail)
+        return bool(op == Opcode.FOOTER and length == 20 and tail.endswith(MAGIC))
+
+    def _read_summary(self, reader: SeekingReader, file: _File) -> None:
+        """Schemas, channels, statistics and metadata from the summary, when it reads."""
+        try:
+            summary = reader.get_summary()
+            if summary is None:
+                return
+            for schema in summary.schemas.values():
+                self._schema(file, schema)
+            for channel in summary.channels.values():
+                self._channel(file, channel)
+            if summary.statistics is not None:
+                self._summary_messages.append(summary.statistics.message_count)
+            if summary.metadata_indexes:
+                for record in reader.iter_metadata():
+                    self.metadata[record.name] = dict(record.metadata)
+        except _DAMAGED:
+            file.has_footer = False
+
+    # --- ids over the run --------------------------------------------------------------
+    def _schema(self, file: _File, schema: Schema) -> None:
+        key = (schema.name, schema.encoding, bytes(schema.data))
+        sid = self._schema_ids.get(key)
+        if sid is None:
+            sid = self._schema_ids[key] = len(self._schema_ids) + 1
+            self.schemas[sid] = replace(schema, id=sid)
+        file.schemas[schema.id] = sid
+
+    def _channel(self, file: _File, channel: Channel) -> None:
+        sid = file.schemas.get(channel.schema_id, 0)
+        key = (channel.topic, channel.message_encoding, sid)
+        cid = self._channel_ids.get(key)
+        if cid is None:
+            cid = self._channel_ids[key] = len(self._channel_ids) + 1
+            self.channels[cid] = replace(channel, id=cid, schema_id=sid)
+        file.channels[channel.id] = cid
 
     # --- the scan ----------------------------------------------------------------------
     def batches(self) -> Iterator[dict[int, ChannelBatch]]:
         """Messages in file order, grouped per channel, ``batch_size`` at a time."""
-        mm = self._mm
-        size = len(mm)
         report = self.report
-        pos = self._data_start
-        pending: dict[int, tuple[list[int], list[bytes]]] = {}
-        n_pending = 0
-        data_end = False
-        released = 0
-        while True:
-            if pos + RECORD_HEAD.size > size:
-                report.stop_reason = "file ends between records" if pos < size else "file ends"
-                break
-            op, length = RECORD_HEAD.unpack_from(mm, pos)
-            body = pos + RECORD_HEAD.size
-            end = body + length
-            if end > size:
-                report.stop_reason = f"file ends inside a record (opcode 0x{op:02x})"
-                break
-            if op == Op.DATA_END:
-                data_end = True
-                report.bytes_readable = end
-                break
-            if op in (Op.FOOTER, Op.HEADER) or op == 0 or op > Op.DATA_END:
-                report.stop_reason = f"unexpected record (opcode 0x{op:02x}) at byte {pos}"
-                break
-            try:
-                n_pending += self._record(op, mm, body, end, pending)
-            except (struct.error, ValueError) as exc:
-                report.stop_reason = f"corrupt record (opcode 0x{op:02x}) at byte {pos}: {exc}"
-                break
-            # message indexes, attachments, summary records: nothing to read here
-            pos = end
-            report.bytes_readable = end
-            if n_pending >= self.batch_size:
-                yield self._flush(pending)
-                pending, n_pending = {}, 0
-                released = self._release(released, pos)
-        if n_pending:
-            yield self._flush(pending)
-        report.complete = data_end and self._has_footer()
-        if data_end and not report.complete:
-            report.stop_reason = "no summary/footer after the data section"
-        if report.complete:
-            report.bytes_readable = size
+        complete = True
+        reasons = []
+        for file in self._files:
+            file_complete, reason = yield from self._scan(file)
+            complete = complete and file_complete
+            if reason:
+                reasons.append(f"{file.path.name}: {reason}" if len(self._files) > 1 else reason)
+        report.complete = complete
+        report.stop_reason = "; ".join(reasons)
+        if len(self._summary_messages) == len(self._files):
+            report.summary_messages = sum(self._summary_messages)
         if report.messages == 0 and not (report.complete and report.summary_messages == 0):
             why = report.stop_reason or "no messages"
             raise McapError(f"{self.path}: corrupt or truncated before its first message ({why})")
 
-    def _release(self, start: int, end: int) -> int:
-        """Drop the mapped pages of [start, end) from this process's memory (the OS keeps them
-        cached): a long run is scanned in bounded memory. Returns the new release mark."""
-        page = mmap.PAGESIZE
-        end = end // page * page
-        if end > start and hasattr(mmap, "MADV_DONTNEED"):
-            try:
-                self._mm.madvise(mmap.MADV_DONTNEED, start, end - start)
-            except (OSError, ValueError):
-                return start
-            return end
-        return start
+    def _scan(self, file: _File) -> Generator[dict[int, ChannelBatch], None, tuple[bool, str]]:
+        """One file's data section; returns (complete, why the walk stopped early)."""
+        pending: dict[int, tuple[list[int], list[bytes]]] = {}
+        n_pending = 0
+        reason = ""
+        data_end = False
+        with file.path.open("rb") as f:
+            pos = f.seek(file.data_start)
+            while True:
+                head = f.read(_HEAD.size)
+                if len(head) < _HEAD.size:
+                    reason = "file ends between records" if head else "file ends"
+                    break
+                op, length = _HEAD.unpack(head)
+                end = pos + _HEAD.size + length
+                if end > file.size:
+                    reason = f"file ends inside a record (opcode 0x{op:02x})"
+                    break
+                if op == Opcode.DATA_END:
+                    data_end = True
+                    pos = end
+                    break
+                if op in (Opcode.FOOTER, Opcode.HEADER) or op == 0 or op > Opcode.DATA_END:
+                    reason = f"unexpected record (opcode 0x{op:02x}) at byte {pos}"
+                    break
+                if op in _READ:
+                    try:
+                        n_pending += self._record(file, op, f.read(length), pending)
+                    except _DAMAGED as exc:
+                        reason = f"corrupt record (opcode 0x{op:02x}) at byte {pos}: {exc}"
+                        break
+                else:  # message indexes, attachments, summary records: nothing to read here
+                    f.seek(length, os.SEEK_CUR)
+                pos = end
+                if n_pending >= self.batch_size:
+                    yield self._flush(file, pending)
+                    pending, n_pending = {}, 0
+        if n_pending:
+            yield self._flush(file, pending)
+        complete = data_end and file.has_footer
+        if data_end and not complete:
+            reason = "no summary/footer after the data section"
+        self.report.bytes_readable += file.size if complete else pos
+        return complete, reason
 
     def _record(
-        self,
-        op: int,
-        mm: Any,
-        body: int,
-        end: int,
-        pending: dict[int, tuple[list[int], list[bytes]]],
+        self, file: _File, op: int, body: bytes, pending: dict[int, tuple[list[int], list[bytes]]]
     ) -> int:
         """Handle one top-level record; the number of messages it added."""
-        if op == Op.CHUNK:
-            return self._chunk(mm, body, end, pending)
-        if op == Op.MESSAGE:
-            return self._messages(mm[body - RECORD_HEAD.size : end], pending)
-        if op == Op.SCHEMA:
-            self._schema(mm, body)
-        elif op == Op.CHANNEL:
-            self._channel(mm, body)
-        elif op == Op.METADATA:
-            name, p = read_string(mm, body)
-            self.metadata[name], _ = read_string_map(mm, p)
+        if op == Opcode.CHUNK:
+            return self._chunk(file, body, pending)
+        if op == Opcode.MESSAGE:
+            return self._messages(file, _HEAD.pack(op, len(body)) + body, pending)
+        stream = ReadDataStream(BytesIO(body))
+        if op == Opcode.SCHEMA:
+            self._schema(file, Schema.read(stream))
+        elif op == Opcode.CHANNEL:
+            self._channel(file, Channel.read(stream))
+        elif op == Opcode.METADATA:
+            record = Metadata.read(stream)
+            self.metadata[record.name] = dict(record.metadata)
         return 0
 
-    def _flush(self, pending: dict[int, tuple[list[int], list[bytes]]]) -> dict[int, ChannelBatch]:
+    def _flush(
+        self, file: _File, pending: dict[int, tuple[list[int], list[bytes]]]
+    ) -> dict[int, ChannelBatch]:
         out: dict[int, ChannelBatch] = {}
         report = self.report
-        for cid, (times, datas) in pending.items():
-            channel = self.channels.get(cid)
-            if channel is None:
+        for local, (times, datas) in pending.items():
+            cid = file.channels.get(local)
+            if cid is None:
                 continue  # a message before its channel: not decodable
             log_time = np.asarray(times, dtype=np.int64)
-            out[cid] = ChannelBatch(channel, log_time, datas)
+            out[cid] = ChannelBatch(self.channels[cid], log_time, datas)
             report.messages += len(datas)
             report.per_channel[cid] = report.per_channel.get(cid, 0) + len(datas)
             first, last = int(log_time.min()), int(log_time.max())
@@ -266,32 +348,28 @@ class McapRun:
         return out
 
     def _chunk(
-        self, mm: Any, body: int, end: int, pending: dict[int, tuple[list[int], list[bytes]]]
+        self, file: _File, body: bytes, pending: dict[int, tuple[list[int], list[bytes]]]
     ) -> int:
         try:
-            _start, _end, uncompressed_size, crc = _CHUNK_HEAD_UNPACK(mm, body)
-            compression, p = read_string(mm, body + 28)
-            (stored,) = U64.unpack_from(mm, p)
-            p += 8
-            if p + stored > end:
-                raise ValueError("records run past the chunk")
-            records = decompress(compression, mm[p : p + stored], uncompressed_size)
-            if len(records) != uncompressed_size:
+            chunk = Chunk.read(ReadDataStream(BytesIO(body)))
+            stream, size = get_chunk_data_stream(chunk, validate_crc=True)
+            if size != chunk.uncompressed_size:
                 raise ValueError("wrong uncompressed size")
-            if crc and zlib.crc32(records) != crc:
-                raise ValueError("CRC mismatch")
+            records = stream.read(size)
         except Exception:
             self.report.corrupt_chunks += 1
             return 0
-        return self._messages(records, pending)
+        return self._messages(file, records, pending)
 
-    def _messages(self, buf: bytes, pending: dict[int, tuple[list[int], list[bytes]]]) -> int:
-        """Parse a run of records (a chunk's content, or one top-level Message record)."""
+    def _messages(
+        self, file: _File, buf: bytes, pending: dict[int, tuple[list[int], list[bytes]]]
+    ) -> int:
+        """Cut the messages out of a run of records (a chunk's content, or one Message)."""
         pos = 0
         n = len(buf)
         count = 0
-        head = RECORD_HEAD.unpack_from
-        msg_head = MESSAGE_BODY_HEAD.unpack_from
+        head = _HEAD.unpack_from
+        msg_head = _MESSAGE_HEAD
         while pos + 9 <= n:
             op, length = head(buf, pos)
             body = pos + 9
@@ -299,7 +377,7 @@ class McapRun:
             if end > n:
                 self.report.corrupt_chunks += 1
                 break
-            if op == 5:
+            if op == 5:  # Opcode.MESSAGE
                 cid, _seq, log_time, _pub = msg_head(buf, body)
                 slot = pending.get(cid)
                 if slot is None:
@@ -307,63 +385,11 @@ class McapRun:
                 slot[0].append(log_time)
                 slot[1].append(buf[body + 22 : end])
                 count += 1
-            elif op == Op.SCHEMA:
-                self._schema(buf, body)
-            elif op == Op.CHANNEL:
-                self._channel(buf, body)
+            elif op in (Opcode.SCHEMA, Opcode.CHANNEL):
+                self._record(file, op, buf[body:end], pending)
             pos = end
         return count
 
-    def _schema(self, buf: Any, body: int) -> None:
-        (sid,) = U16.unpack_from(buf, body)
-        name, p = read_string(buf, body + 2)
-        encoding, p = read_string(buf, p)
-        (n,) = U32.unpack_from(buf, p)
-        self.schemas[sid] = SchemaInfo(sid, name, encoding, bytes(buf[p + 4 : p + 4 + n]))
 
-    def _channel(self, buf: Any, body: int) -> None:
-        cid, sid = _TWO_U16(buf, body)
-        topic, p = read_string(buf, body + 4)
-        encoding, p = read_string(buf, p)
-        metadata, _ = read_string_map(buf, p)
-        self.channels[cid] = ChannelInfo(cid, topic, sid, encoding, metadata)
-
-    # --- summary -----------------------------------------------------------------------
-    def _has_footer(self) -> bool:
-        mm = self._mm
-        size = len(mm)
-        if size < FOOTER_LENGTH + self._data_start or mm[size - len(MAGIC) :] != MAGIC:
-            return False
-        op, length = RECORD_HEAD.unpack_from(mm, size - FOOTER_LENGTH)
-        return bool(op == Op.FOOTER and length == 20)
-
-    def _read_summary_metadata(self) -> None:
-        """From a complete file's summary: metadata records and message statistics."""
-        if not self._has_footer():
-            return
-        mm = self._mm
-        size = len(mm)
-        summary_start, _offsets, _crc = _FOOTER_UNPACK(mm, size - FOOTER_LENGTH + RECORD_HEAD.size)
-        if not self._data_start <= summary_start < size:
-            return
-        pos = summary_start
-        limit = size - FOOTER_LENGTH
-        while pos + RECORD_HEAD.size <= limit:
-            op, length = RECORD_HEAD.unpack_from(mm, pos)
-            body = pos + RECORD_HEAD.size
-            if body + length > limit:
-                return
-            if op == Op.METADATA_INDEX:
-                offset, rec_len = _TWO_U64(mm, body)
-                if offset + rec_len <= size:
-                    m_op, _ = RECORD_HEAD.unpack_from(mm, offset)
-                    if m_op == Op.METADATA:
-                        name, p = read_string(mm, offset + RECORD_HEAD.size)
-                        self.metadata[name], _ = read_string_map(mm, p)
-            elif op == Op.STATISTICS:
-                (self.report.summary_messages,) = U64.unpack_from(mm, body)
-            elif op == Op.SCHEMA:
-                self._schema(mm, body)
-            elif op == Op.CHANNEL:
-                self._channel(mm, body)
-            pos = body + length
+# The top-level records the scan reads; it skips the others.
+_READ = frozenset((Opcode.CHUNK, Opcode.MESSAGE, Opcode.SCHEMA, Opcode.CHANNEL, Opcode.METADATA))

@@ -1,8 +1,11 @@
 """Recording runs to MCAP the way rosbag2's MCAP storage writes them.
 
-- :mod:`.mcap_format`: the MCAP record layouts (opcodes, packing), shared with the reader;
-- :mod:`.mcap_writer`: a small chunked, indexed, crash-tolerant MCAP writer (no ROS);
-- :mod:`.rosbag2_layout`: what rosbag2 puts around the messages: concatenated message
-  definitions, offered-QoS YAML, the ``rosbag2`` bag-metadata record (no rclpy);
-- :mod:`.recorder`: the rclpy node behind ``mic_record`` (raw subscriptions, discovery).
+- :mod:`.bag_writer`: :class:`~.bag_writer.BagWriter`, the library call that writes a run
+  (the ``mcap`` package's writer; no node, no rclpy);
+- :mod:`.definitions`: message definitions, type hashes and offered-QoS YAML from rosbags'
+  typesys (no rclpy);
+- :mod:`.rosbag2_layout`: rosbag2's bag metadata, the one part no library writes (no rclpy);
+- :mod:`.recorder`: the rclpy node behind ``mic_record`` (raw subscriptions, discovery, the
+  flush timer);
+- :mod:`.mcap_writer`: the former writer's calls, for ``bench/analysis.py`` until it moves on.
 """

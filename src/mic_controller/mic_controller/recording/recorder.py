@@ -1,4 +1,4 @@
-"""The rclpy node behind ``mic_record``: raw subscriptions to every topic, into MCAP.
+"""The rclpy node behind ``mic_record``: raw subscriptions to every topic, into a rosbag2 MCAP.
 
 Per topic the recorder subscribes with ``raw=True`` (the CDR bytes as they came off the
 wire) and a QoS adapted to the publishers' offers, as ``ros2 bag record`` does: reliable
@@ -8,8 +8,10 @@ not overwrite samples before they are taken. Log time = the DDS reception time (
 publish time = the publisher's source timestamp, both [ns] since the Unix epoch.
 
 Topics are discovered every ``discovery_period_s``, so topics that appear later are
-recorded too. A failure while handling one message is counted and logged (throttled),
-never raised: the recording goes on.
+recorded too. The messages go to a :class:`.bag_writer.BagWriter`, which a timer on the
+steady clock flushes every ``max_chunk_age_s`` (a SIGKILL loses at most that much). A
+failure while handling one message is counted and logged (throttled), never raised: the
+recording goes on.
 """
 
 from __future__ import annotations
@@ -23,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from rcl_interfaces.msg import ParameterDescriptor
+from rclpy.clock import Clock, ClockType
 from rclpy.context import Context
 from rclpy.node import Node
 from rclpy.qos import (
@@ -32,18 +35,18 @@ from rclpy.qos import (
     ReliabilityPolicy,
 )
 from rclpy.subscription import Subscription
+from rosbags.interfaces import Qos, QosDurability, QosReliability
 
 from mic_controller import __version__
-from mic_controller.recording.mcap_format import check_compression
-from mic_controller.recording.mcap_writer import DEFAULT_CHUNK_SIZE, McapWriter
-from mic_controller.recording.rosbag2_layout import (
-    OfferedQos,
-    TopicSummary,
-    bag_metadata_yaml,
-    qos_profiles_yaml,
+from mic_controller.recording.bag_writer import (
+    DEFAULT_CHUNK_SIZE,
+    DEFAULT_MAX_CHUNK_AGE_S,
+    BagWriter,
+    RecordedTopic,
+    check_compression,
 )
+from mic_controller.recording.definitions import offered_qos
 from mic_controller.ros_runtime import StartupError
-from mic_controller.wire.msgdef import DefinitionNotFoundError, message_definition
 
 RUN_METADATA = "mic_run"  # our own Metadata record (scenario, recorder settings)
 SCENARIO_METADATA = "mic_scenario_"  # + view: the effective scenario file of that view
@@ -66,7 +69,7 @@ class RecorderOptions:
     # the recording's metadata (records mic_scenario_<view>: file, yaml).
     scenario_files: tuple[tuple[str, Path], ...] = ()
     chunk_size: int = DEFAULT_CHUNK_SIZE
-    max_chunk_age_s: float = 0.1
+    max_chunk_age_s: float = DEFAULT_MAX_CHUNK_AGE_S
     compression: str = ""  # "", "zstd" or "lz4"
     qos_depth: int = 1000
     discovery_period_s: float = 0.2
@@ -100,13 +103,8 @@ class RecorderOptions:
 
 @dataclass
 class _Topic:
-    name: str
-    type: str
-    channel_id: int
-    type_hash: str
-    offered: tuple[OfferedQos, ...]
+    recorded: RecordedTopic
     subscription: Subscription | None = None
-    count: int = 0
     errors: int = 0
 
 
@@ -126,8 +124,8 @@ def _policy_name(policy: Any) -> str:
     return str(policy.name).lower()
 
 
-def _offered(profile: QoSProfile) -> OfferedQos:
-    return OfferedQos(
+def _offered(profile: QoSProfile) -> Qos:
+    return offered_qos(
         history=_policy_name(profile.history),
         depth=int(profile.depth),
         reliability=_policy_name(profile.reliability),
@@ -163,7 +161,7 @@ class Recorder(Node):
             self.options = self._declare(defaults).validated()
             opts = self.options
             opts.output.parent.mkdir(parents=True, exist_ok=True)
-            self._writer = McapWriter(
+            self._writer = BagWriter(
                 opts.output, chunk_size=opts.chunk_size, compression=opts.compression
             )
         except FileExistsError:
@@ -197,7 +195,7 @@ class Recorder(Node):
             self._writer.add_metadata(
                 f"{SCENARIO_METADATA}{view}", {"file": str(path), "yaml": text}
             )
-        self._schemas: dict[str, int] = {}
+        self._types: set[str] = set()
         self._topics: dict[str, _Topic] = {}
         self._ignored: set[str] = set()
         self._wanted = {self.resolve_topic_name(t) for t in opts.topics}
@@ -205,6 +203,9 @@ class Recorder(Node):
         self._next_discovery = 0.0
         self._closed = False
         self.errors = 0
+        self._flush_timer = self.create_timer(
+            opts.max_chunk_age_s, self._flush, clock=Clock(clock_type=ClockType.STEADY_TIME)
+        )
         self.get_logger().info(
             f"recording {'all topics' if not opts.topics else ', '.join(sorted(self._wanted))} "
             f"to {opts.output} (chunks of {opts.chunk_size} B, "
@@ -276,32 +277,25 @@ class Recorder(Node):
     def _subscribe(self, topic: str, type_name: str, publishers: list[Any]) -> None:
         msg_type = _import_message(type_name)
         offered = tuple(_offered(p.qos_profile) for p in publishers)
-        type_hash = str(publishers[0].topic_type_hash)
-        type_hash = "" if type_hash == "INVALID" else type_hash
-        schema_id = self._schemas.get(type_name)
-        if schema_id is None:
-            try:
-                encoding, text = message_definition(type_name)
-            except DefinitionNotFoundError as exc:
-                self.get_logger().warning(f"{type_name}: no message definition found ({exc})")
-                encoding, text = "ros2msg", ""
-            schema_id = self._writer.add_schema(type_name, encoding, text.encode())
-            self._schemas[type_name] = schema_id
-        channel_id = self._writer.add_channel(
-            topic,
-            "cdr",
-            schema_id,
-            {"offered_qos_profiles": qos_profiles_yaml(offered), "topic_type_hash": type_hash},
-        )
-        entry = _Topic(topic, type_name, channel_id, type_hash, offered)
+        recorded = self._writer.add_topic(topic, type_name, offered)
+        if recorded.problem and type_name not in self._types:
+            self.get_logger().warning(f"{type_name}: {recorded.problem}")
+        self._types.add(type_name)
+        advertised = str(publishers[0].topic_type_hash)
+        if advertised != "INVALID" and recorded.type_hash not in ("", advertised):
+            self.get_logger().warning(
+                f"{topic}: the publishers' type hash {advertised} is not that of the recorded "
+                f"definition of {type_name} ({recorded.type_hash}): another version of the type?"
+            )
+        entry = _Topic(recorded)
         qos = QoSProfile(
             history=HistoryPolicy.KEEP_LAST,
             depth=self.options.qos_depth,
             reliability=ReliabilityPolicy.RELIABLE
-            if all(q.reliability == "reliable" for q in offered)
+            if all(q.reliability == QosReliability.RELIABLE for q in offered)
             else ReliabilityPolicy.BEST_EFFORT,
             durability=DurabilityPolicy.TRANSIENT_LOCAL
-            if all(q.durability == "transient_local" for q in offered)
+            if all(q.durability == QosDurability.TRANSIENT_LOCAL for q in offered)
             else DurabilityPolicy.VOLATILE,
         )
         subscription = self.create_subscription(
@@ -320,8 +314,9 @@ class Recorder(Node):
         )
 
     def _callback(self, entry: _Topic) -> Callable[..., None]:
-        write = self._writer.write_message
-        channel_id = entry.channel_id
+        write = self._writer.write
+        recorded = entry.recorded
+        channel_id = recorded.channel_id
 
         def on_message(first: Any, info: Any = None) -> None:
             try:
@@ -334,13 +329,12 @@ class Recorder(Node):
                     publish_time = info["source_timestamp"] or log_time
                 else:
                     log_time = publish_time = time.time_ns()
-                write(channel_id, log_time, publish_time, data, entry.count)
-                entry.count += 1
+                write(channel_id, log_time, publish_time, data, recorded.count)
             except Exception as exc:  # never let one message end the recording
                 entry.errors += 1
                 self.errors += 1
                 self.get_logger().error(
-                    f"{entry.name}: message dropped ({type(exc).__name__}: {exc}); "
+                    f"{recorded.name}: message dropped ({type(exc).__name__}: {exc}); "
                     f"{entry.errors} on this topic so far",
                     throttle_duration_sec=5.0,
                 )
@@ -348,11 +342,19 @@ class Recorder(Node):
         return on_message
 
     # --- loop hooks --------------------------------------------------------------------
-    def poll(self) -> None:
-        """Periodic work: discovery when due, write the open chunk out when it is old."""
+    def _flush(self) -> None:
+        """The timer's: write the open chunk out, however few messages it holds."""
         try:
-            if self._writer.chunk_age > self.options.max_chunk_age_s:
-                self._writer.flush()
+            self._writer.flush()
+        except Exception as exc:
+            self.errors += 1
+            self.get_logger().error(
+                f"flush: {type(exc).__name__}: {exc}", throttle_duration_sec=5.0
+            )
+
+    def poll(self) -> None:
+        """Periodic work of the spin loop: discovery when due."""
+        try:
             now = time.monotonic()
             if now >= self._next_discovery:
                 self._next_discovery = now + self.options.discovery_period_s
@@ -367,43 +369,25 @@ class Recorder(Node):
         return self._writer.message_count
 
     def close(self) -> RecordingSummary:
-        """Stop the subscriptions, write the rosbag2 metadata and the summary, close the file."""
+        """Stop the subscriptions and the timer, close the file with its summary and the
+        rosbag2 metadata, and write ``metadata.yaml`` beside it (unless one exists there)."""
         if not self._closed:
             self._closed = True
             for entry in self._topics.values():
                 if entry.subscription is not None:
                     self.destroy_subscription(entry.subscription)
                     entry.subscription = None
-            writer = self._writer
-            try:
-                writer.flush()
-                topics = [
-                    TopicSummary(t.name, t.type, t.type_hash, t.offered, t.count)
-                    for t in self._topics.values()
-                ]
-                custom = {"mic_scenario": self.options.scenario} if self.options.scenario else {}
-                writer.add_metadata(
-                    "rosbag2",
-                    {
-                        "serialized_metadata": bag_metadata_yaml(
-                            self.options.output.name,
-                            topics,
-                            writer.message_start_time,
-                            writer.message_end_time,
-                            custom,
-                        )
-                    },
-                )
-            finally:
-                writer.close()
-        w = self._writer
+            self.destroy_timer(self._flush_timer)
+            custom = {"mic_scenario": self.options.scenario} if self.options.scenario else {}
+            bag = self._writer.close(custom)
+            if bag.bag_metadata_problem:
+                self.get_logger().warning(f"no bag metadata file: {bag.bag_metadata_problem}")
+        bag = self._writer.close()
         return RecordingSummary(
             path=self.options.output,
-            messages=w.message_count,
+            messages=bag.messages,
             topics=len(self._topics),
-            duration_s=(w.message_end_time - w.message_start_time) * 1e-9
-            if w.message_count
-            else 0.0,
+            duration_s=bag.duration_s,
             errors=self.errors,
-            per_topic={t.name: t.count for t in self._topics.values()},
+            per_topic={t.recorded.name: t.recorded.count for t in self._topics.values()},
         )

@@ -1,13 +1,9 @@
-"""What rosbag2's MCAP storage (ROS 2 Jazzy, bag metadata version 9) writes around the messages.
+"""rosbag2's bag metadata (ROS 2 Jazzy, version 9), which no library writes on its own.
 
-No rclpy here: the recorder turns rclpy's objects into the plain values below.
-
-- Schema data: the full concatenated ``.msg`` definition of a type, as rosbag2 builds it:
-  :func:`mic_controller.wire.msgdef.message_definition` (re-exported here with its error
-  and separator), which the controller's wire images read too.
-- Channel metadata: ``offered_qos_profiles`` (YAML list of the publishers' QoS) and
-  ``topic_type_hash`` (``RIHS01_...``).
-- The ``rosbag2`` Metadata record: ``serialized_metadata`` = the bag metadata YAML.
+rosbags' ``Writer`` builds this mapping inside its ``close()``; rosbag2's MCAP storage puts
+it twice: as the ``serialized_metadata`` of a ``rosbag2`` Metadata record in the file, and,
+wrapped in ``rosbag2_bagfile_information``, as ``metadata.yaml`` in the bag folder (which is
+what rosbags' ``AnyReader`` and ``ros2 bag info`` open a folder by). No rclpy here.
 """
 
 from __future__ import annotations
@@ -15,71 +11,33 @@ from __future__ import annotations
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import yaml
+from rosbags.interfaces import Qos
+from rosbags.rosbag2.metadata import dump_qos_v9
 
-from mic_controller.wire.msgdef import (
-    DEFINITION_SEPARATOR,
-    DefinitionNotFoundError,
-    message_definition,
-)
+# The names bench/analysis.py imports from here, until it takes them from .definitions.
+from mic_controller.recording.definitions import offered_qos as OfferedQos  # noqa: N812
+from mic_controller.recording.definitions import qos_profiles_yaml
 
 __all__ = [
+    "BAG_METADATA_FILE",
+    "BAG_METADATA_RECORD",
     "BAG_METADATA_VERSION",
-    "DEFINITION_SEPARATOR",
-    "INFINITE_NS",
     "ROS_DISTRO",
-    "DefinitionNotFoundError",
     "OfferedQos",
     "TopicSummary",
-    "bag_metadata_yaml",
-    "message_definition",
+    "bag_metadata",
+    "bag_metadata_file_yaml",
+    "bag_metadata_record_yaml",
     "qos_profiles_yaml",
 ]
 
-BAG_METADATA_VERSION = 9  # Jazzy
+BAG_METADATA_VERSION = 9  # Jazzy; rosbags reads up to 9
+BAG_METADATA_RECORD = "rosbag2"  # the Metadata record's name; its key: serialized_metadata
+BAG_METADATA_FILE = "metadata.yaml"
 ROS_DISTRO = os.environ.get("ROS_DISTRO") or "jazzy"
-INFINITE_NS = 9_223_372_036_854_775_807  # RMW_DURATION_INFINITE {9223372036 s, 854775807 ns}
-
-
-@dataclass(frozen=True)
-class OfferedQos:
-    """One publisher's offered QoS, as rosbag2 stores it (policies by their rmw names)."""
-
-    history: str = "unknown"  # keep_last, keep_all, system_default, unknown
-    depth: int = 0
-    reliability: str = "reliable"  # reliable, best_effort, ...
-    durability: str = "volatile"  # volatile, transient_local, ...
-    deadline_ns: int = INFINITE_NS
-    lifespan_ns: int = INFINITE_NS
-    liveliness: str = "automatic"
-    liveliness_lease_duration_ns: int = INFINITE_NS
-    avoid_ros_namespace_conventions: bool = False
-
-    def as_yaml_data(self) -> dict[str, object]:
-        """The mapping rosbag2 writes for this profile (durations as sec/nsec)."""
-
-        def duration(ns: int) -> dict[str, int]:
-            return {"sec": ns // 1_000_000_000, "nsec": ns % 1_000_000_000}
-
-        return {
-            "history": self.history,
-            "depth": self.depth,
-            "reliability": self.reliability,
-            "durability": self.durability,
-            "deadline": duration(self.deadline_ns),
-            "lifespan": duration(self.lifespan_ns),
-            "liveliness": self.liveliness,
-            "liveliness_lease_duration": duration(self.liveliness_lease_duration_ns),
-            "avoid_ros_namespace_conventions": self.avoid_ros_namespace_conventions,
-        }
-
-
-def qos_profiles_yaml(profiles: Sequence[OfferedQos]) -> str:
-    """The ``offered_qos_profiles`` channel metadata: a YAML list ("" when there is none)."""
-    if not profiles:
-        return ""
-    return yaml.safe_dump([p.as_yaml_data() for p in profiles], sort_keys=False)
 
 
 @dataclass(frozen=True)
@@ -89,22 +47,23 @@ class TopicSummary:
     name: str
     type: str
     type_hash: str
-    offered_qos: tuple[OfferedQos, ...]
+    offered_qos: tuple[Qos, ...]
     message_count: int
 
 
-def bag_metadata_yaml(
-    file_name: str,
+def bag_metadata(
+    file_names: Sequence[str],
     topics: Sequence[TopicSummary],
     start_ns: int,
     end_ns: int,
     custom_data: dict[str, str] | None = None,
-) -> str:
-    """The YAML rosbag2 puts under ``serialized_metadata`` in its ``rosbag2`` Metadata record."""
+) -> dict[str, Any]:
+    """The bag metadata of the storage files ``file_names`` (one, here) holding ``topics``,
+    their messages logged from ``start_ns`` to ``end_ns``."""
     count = sum(t.message_count for t in topics)
     duration = max(0, end_ns - start_ns) if count else 0
     start = start_ns if count else 0
-    data = {
+    return {
         "version": BAG_METADATA_VERSION,
         "storage_identifier": "mcap",
         "duration": {"nanoseconds": duration},
@@ -116,7 +75,7 @@ def bag_metadata_yaml(
                     "name": t.name,
                     "type": t.type,
                     "serialization_format": "cdr",
-                    "offered_qos_profiles": [q.as_yaml_data() for q in t.offered_qos],
+                    "offered_qos_profiles": dump_qos_v9(list(t.offered_qos)),
                     "type_description_hash": t.type_hash,
                 },
                 "message_count": t.message_count,
@@ -125,16 +84,26 @@ def bag_metadata_yaml(
         ],
         "compression_format": "",
         "compression_mode": "",
-        "relative_file_paths": [file_name],
+        "relative_file_paths": list(file_names),
         "files": [
             {
-                "path": file_name,
+                "path": name,
                 "starting_time": {"nanoseconds_since_epoch": start},
                 "duration": {"nanoseconds": duration},
                 "message_count": count,
             }
+            for name in file_names
         ],
         "custom_data": dict(custom_data or {}),
         "ros_distro": ROS_DISTRO,
     }
-    return yaml.safe_dump(data, sort_keys=False)
+
+
+def bag_metadata_record_yaml(metadata: dict[str, Any]) -> str:
+    """The ``serialized_metadata`` of the ``rosbag2`` Metadata record."""
+    return yaml.safe_dump(metadata, sort_keys=False)
+
+
+def bag_metadata_file_yaml(metadata: dict[str, Any]) -> str:
+    """The text of a bag folder's ``metadata.yaml``."""
+    return yaml.safe_dump({"rosbag2_bagfile_information": metadata}, sort_keys=False)

@@ -4,6 +4,7 @@ inputs, live gains, the live object reference."""
 from __future__ import annotations
 
 import math
+import signal
 import time
 from typing import Any
 
@@ -366,6 +367,40 @@ def test_exact_without_the_contact_topic_is_named_instead_of_a_silent_stall(
         probe.spin_until(lambda: False, 0.2)
     assert node.wait_for_output("/sim/contact_wrench: no sample", 5.0), node.output()
     assert "estimator:=fd1" in node.output()
+
+
+def test_sigint_ramps_out_to_a_gravity_hold_before_mic_node_exits(
+    procs: Processes, probe: TopicProbe
+) -> None:
+    """ramp_out_s: on SIGINT the efforts ramp out (ticks keep coming) to a gravity hold, then
+    the node exits 0; enabled:=false ramps out and holds without exiting."""
+    states = probe.subscribe(topics.MIC_STATE, MicState)
+    commands = probe.subscribe(topics.EFFORT_COMMAND, EffortCommand)
+    node = start_mic_node(procs, "scenario:=paper_1dof", "ramp_out_s:=0.01")
+    sim = FakeSim(probe, "paper_1dof")
+    connect(probe, sim, node, commands)
+    client = AsyncParameterClient(probe.node, "mic_node")
+    assert client.wait_for_services(timeout_sec=20.0)
+    future = client.set_parameters([Parameter("enabled", Parameter.Type.BOOL, False)])
+    assert probe.spin_until(future.done, 10.0, [node]) and future.result().results[0].successful
+    for _ in range(20):
+        sim.publish()
+        probe.spin_until(lambda: False, 0.02)
+    assert node.wait_for_output("stopped: holding gravity compensation", 10.0), node.output()
+    assert states and states[-1].status & MicState.STATUS_HOLD
+    future = client.set_parameters([Parameter("enabled", Parameter.Type.BOOL, True)])
+    assert probe.spin_until(future.done, 10.0, [node]) and future.result().results[0].successful
+    sim.publish()
+    probe.spin_until(lambda: False, 0.2)
+    assert not states[-1].status & MicState.STATUS_HOLD
+    node.signal(signal.SIGINT)
+    deadline = time.monotonic() + 20.0
+    while node.returncode is None and time.monotonic() < deadline:  # the ramp needs ticks
+        sim.publish()
+        probe.spin_until(lambda: False, 0.02)
+    assert node.wait(timeout=20) == 0, node.output()
+    assert node.output().count("stopping: ramping out to a gravity hold") == 2
+    assert node.output().count("stopped: holding gravity compensation") == 2
 
 
 def test_a_republished_tick_is_answered_again(procs: Processes, probe: TopicProbe) -> None:

@@ -4,16 +4,24 @@ from __future__ import annotations
 
 import json
 import math
+import shutil
 from pathlib import Path
 
 import pytest
+import yaml
+from mcap.reader import SeekingReader
+from rosbags.rosbag2 import StoragePlugin
+from rosbags.rosbag2 import Writer as RosbagsWriter
 
 from harness import Processes, executable_path
 from helpers.synthetic_runs import DualArmAnswers, OneDofAnswers, write_dual_arm, write_one_dof
 from mic_controller import mic_analyze
 from mic_controller.analysis.mcap_reader import McapRun
 from mic_controller.analysis.run import AnalysisOptions, analyze_run
+from mic_controller.recording.bag_writer import BagWriter
+from mic_controller.recording.definitions import TypeCatalog
 
+CATALOG = TypeCatalog()
 CASE_STUDY_KEYS = (
     "t_contact_s",
     "e_final_m",
@@ -241,3 +249,134 @@ def test_mic_analyze_help_exits_0(procs: Processes) -> None:
     proc = procs.start([executable_path("mic_controller", "mic_analyze"), "--help"])
     assert proc.wait(timeout=60) == 0
     assert "usage: mic_analyze" in proc.stdout()
+
+
+# --- bag folders, as ros2 bag info takes them --------------------------------------------
+def copy_with_rosbags(src: Path, bag: Path, parts: int = 1) -> None:
+    """``src`` rewritten by rosbags' rosbag2 Writer (MCAP storage) into the bag folder ``bag``,
+    split into ``parts`` files of consecutive messages; each later part registers its topics
+    in reverse order (other channel ids than the first file's)."""
+    with src.open("rb") as f:
+        messages = [(c.topic, s.name, m) for s, c, m in SeekingReader(f).iter_messages() if s]
+    n = len(messages)
+    names = []
+    for k in range(parts):
+        part = messages[k * n // parts : (k + 1) * n // parts]
+        folder = bag if k == 0 else bag.parent / f"{bag.name}_part{k}"
+        with RosbagsWriter(folder, version=9, storage_plugin=StoragePlugin.MCAP) as w:
+            connections = {}
+            topics = dict.fromkeys((topic, type_name) for topic, type_name, _m in part)
+            for topic, type_name in list(topics)[:: -1 if k else 1]:
+                CATALOG.definition(type_name)  # mic_msgs into the catalog's typestore
+                connections[topic] = w.add_connection(topic, type_name, typestore=CATALOG.typestore)
+            for topic, _type, m in part:
+                w.write(connections[topic], m.log_time, m.data)
+        if k:
+            [mcap] = folder.glob("*.mcap")
+            mcap.rename(bag / mcap.name)
+            folder.joinpath("metadata.yaml").unlink()
+            folder.rmdir()
+            names.append(mcap.name)
+    if names:  # the first folder's metadata lists every file, as a split rosbag2 bag does
+        meta = bag / "metadata.yaml"
+        data = yaml.safe_load(meta.read_text())
+        data["rosbag2_bagfile_information"]["relative_file_paths"] += names
+        meta.write_text(yaml.safe_dump(data))
+
+
+def _without_file(report: dict[str, object]) -> dict[str, object]:
+    return {k: v for k, v in _flat(report).items() if k != "file"}
+
+
+def assert_same_report(got: dict[str, object], expected: dict[str, object]) -> None:
+    """Equal but for ``file``, and up to the order of floating-point sums (batches)."""
+    got, expected = _without_file(got), _without_file(expected)
+    assert got.keys() == expected.keys()
+    for key, value in expected.items():
+        assert got[key] == (
+            pytest.approx(value, rel=1e-12, abs=1e-15) if isinstance(value, float) else value
+        ), key
+
+
+@pytest.mark.parametrize("parts", [1, 3])
+def test_a_bag_folder_written_by_rosbags_gives_the_metrics_of_the_file(
+    dual_arm: tuple[Path, DualArmAnswers], tmp_path: Path, parts: int
+) -> None:
+    bag = tmp_path / "copy"
+    copy_with_rosbags(dual_arm[0], bag, parts)
+    assert len(list(bag.glob("*.mcap"))) == parts
+    options = AnalysisOptions(scenario="dual_arm_box")  # rosbags writes no mic_run record
+    original = analyze_run(dual_arm[0], options)
+    copy = analyze_run(bag, options)
+    assert copy.report["file"] == str(bag) and copy.report["complete"]
+    assert_same_report(copy.report, original.report)
+
+
+def copy_with_bag_writer(src: Path, path: Path) -> None:
+    """``src`` rewritten by mic_record's BagWriter (its metadata.yaml beside)."""
+    with src.open("rb") as f:
+        reader = SeekingReader(f)
+        meta = {m.name: m.metadata for m in reader.iter_metadata()}
+        messages = [(c.topic, s.name, m) for s, c, m in reader.iter_messages() if s]
+    path.parent.mkdir()
+    with BagWriter(path, catalog=CATALOG) as w:
+        w.add_metadata("mic_run", meta["mic_run"])
+        channels: dict[str, int] = {}
+        for topic, type_name, m in messages:
+            if topic not in channels:
+                channels[topic] = w.add_topic(topic, type_name).channel_id
+            w.write(channels[topic], m.log_time, m.publish_time, m.data)
+
+
+def test_mic_analyze_takes_a_folder_as_ros2_bag_info_does(
+    dual_arm: tuple[Path, DualArmAnswers], tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A folder mic_record wrote (metadata.yaml beside the file), and one without
+    metadata.yaml but with its one MCAP file (as a killed recorder leaves it)."""
+    assert mic_analyze.main([str(dual_arm[0]), "--json"]) == 0
+    expected = _without_file(json.loads(capsys.readouterr().out))
+    ours = tmp_path / "ours"
+    copy_with_bag_writer(dual_arm[0], ours / "run.mcap")
+    assert (ours / "metadata.yaml").is_file()
+    bare = tmp_path / "bare"
+    bare.mkdir()
+    shutil.copy(dual_arm[0], bare / "run.mcap")
+    for folder in (ours, bare):
+        assert mic_analyze.main([str(folder), "--json"]) == 0
+        report = json.loads(capsys.readouterr().out)
+        assert report["file"] == str(folder) and report["scenario"] == "dual_arm_box"
+        assert _without_file(report) == expected
+
+
+@pytest.mark.parametrize(
+    ("make", "message"),
+    [
+        ("empty", "a folder without metadata.yaml and MCAP files: none"),
+        ("two", "MCAP files: a.mcap, b.mcap"),
+        ("sqlite3", "a bag of storage 'sqlite3'; only MCAP bags can be read"),
+        ("missing", "lists gone.mcap, not in"),
+        ("garbage", "not rosbag2 bag metadata"),
+    ],
+)
+def test_a_folder_that_is_no_mcap_bag_gets_one_line_and_status_2(
+    one_dof: tuple[Path, OneDofAnswers],
+    tmp_path: Path,
+    capsys: pytest.CaptureFixture[str],
+    make: str,
+    message: str,
+) -> None:
+    folder = tmp_path / make
+    folder.mkdir()
+    info = {"version": 9, "storage_identifier": "mcap", "relative_file_paths": ["gone.mcap"]}
+    if make == "two":
+        shutil.copy(one_dof[0], folder / "a.mcap")
+        shutil.copy(one_dof[0], folder / "b.mcap")
+    elif make in ("sqlite3", "missing"):
+        info["storage_identifier"] = make if make == "sqlite3" else "mcap"
+        text = yaml.safe_dump({"rosbag2_bagfile_information": info})
+        (folder / "metadata.yaml").write_text(text)
+    elif make == "garbage":
+        (folder / "metadata.yaml").write_text("just: [text\n")
+    assert mic_analyze.main([str(folder)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and err[0].startswith("mic_analyze: error: ") and message in err[0], err

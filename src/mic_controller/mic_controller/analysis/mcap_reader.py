@@ -124,7 +124,10 @@ def run_files(path: Path) -> list[Path]:
         names = [str(n) for n in info.get("relative_file_paths", [])]
         compressed = str(info.get("compression_mode") or "none").lower() != "none"
     except (OSError, yaml.YAMLError, KeyError, TypeError, AttributeError) as exc:
-        raise McapError(f"{meta}: not rosbag2 bag metadata ({type(exc).__name__}: {exc})") from None
+        why = f"{type(exc).__name__}: {exc}"
+        if isinstance(exc, yaml.MarkedYAMLError) and exc.problem_mark is not None:
+            why = f"{exc.problem}, line {exc.problem_mark.line + 1}"
+        raise McapError(f"{meta}: not rosbag2 bag metadata ({why})") from None
     if storage != "mcap":
         raise McapError(f"{path}: a bag of storage {storage!r}; only MCAP bags can be read")
     if compressed:

@@ -119,3 +119,16 @@ def test_the_observer_gain_comes_from_the_scenario_and_the_parameter_wins() -> N
     )
     with pytest.raises(ValueError, match="observer_gain must be at most the sample rate"):
         configure(scenario, values)
+
+
+def test_object_state_kinematics_is_refused_with_compliant_grasps_saying_why() -> None:
+    scenario = load_scenario("dual_arm_box")
+    values = SPEC.check(
+        SPEC.defaults({**scenario_defaults(scenario), "object_state": "kinematics"})
+    )
+    with pytest.raises(ParameterError) as error:
+        configure(scenario, values)
+    assert str(error.value).startswith(
+        "parameter 'object_state' kinematics needs rigid grasps: the grasps of left, right "
+        "are compliant"
+    )

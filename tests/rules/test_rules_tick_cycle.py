@@ -260,3 +260,30 @@ def test_no_input_at_all_is_named_after_a_longer_wait() -> None:
     rig.cycle.check_liveness()
     assert rig.log.count("no sample on any input for 11 s", "warning") == 1
     assert rig.log.count(topics.ft_wrench("left")) == 1
+
+
+def test_with_object_state_kinematics_the_object_comes_from_the_arms() -> None:
+    """Rigid grasps, no /object/odom: each tick runs on the joint states and wrenches, with
+    the object's pose from the arms' forward kinematics (the scenario's start: on the
+    grasps, at the object's initial position)."""
+    rig = make_rig("dual_arm_box_rigid", object_state="kinematics")
+    for tick in (1, 2, 3):
+        rig.feed(tick, skip=(ODOM,))
+    assert rig.out.stamps == [1 * MS, 2 * MS, 3 * MS]
+    assert all(r.status == 0 and r.output is not None for _, r in rig.out.ticks)
+    obj = rig.cycle.object
+    assert obj is not None
+    np.testing.assert_allclose(obj.position, rig.position, atol=1e-6)  # initial_q to 1e-7 m
+    np.testing.assert_allclose(obj.twist, 0.0, atol=1e-12)
+    rig.clock.now += 10.0
+    rig.cycle.check_liveness()
+    assert rig.log.count(ODOM) == 0  # not an input, never missing
+
+
+def test_arms_that_disagree_about_the_object_mean_the_safe_output_named_once() -> None:
+    rig = make_rig("dual_arm_box_rigid", object_state="kinematics")
+    rig.q[1] += 0.05  # the left arm says the box is elsewhere than the right arm says
+    rig.feed(1, skip=(ODOM,))
+    rig.feed(2, skip=(ODOM,))
+    assert all(r.status & STATUS_STALE_SENSORS for _, r in rig.out.ticks)
+    assert rig.log.count("the arms disagree", "warning") == 1

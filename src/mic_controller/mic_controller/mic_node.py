@@ -34,6 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from mic_controller import topics
+from mic_controller.factory import wrist_sensors
 from mic_controller.parameters import ParameterError
 from mic_controller.ros_runtime import (
     StartupError,
@@ -105,7 +106,10 @@ class MicNode(Node):
         self.latest = self.cycle.samples.latest
 
         self.inputs = inputs = Inputs(
-            self.cycle, self.all_joints, lambda data: deserialize_message(data, SimSensors)
+            self.cycle,
+            self.all_joints,
+            lambda data: deserialize_message(data, SimSensors),
+            wrist_sensors(scenario, controller),  # arms[].ft_sensor: wrenches in their frames
         )
         if config.sensor_input == "sim_sensors":
             self._subscribe_raw(
@@ -210,7 +214,7 @@ class MicNode(Node):
             effort,
             result,
             compute_s,
-            self.latest[topics.OBJECT_ODOM].value,
+            cycle.object,
             cycle.desired,
             [held.value for held in self._wrench_held],
         )

@@ -19,7 +19,7 @@ from mic_controller.core.trajectory import Trajectory
 from mic_controller.parameters import Param, ParameterError, ParamSpec
 from mic_controller.rules.envelope import EnvelopeConfig
 from mic_controller.rules.tick_cycle import CycleConfig
-from mic_controller.scenario import ESTIMATORS, LAWS, Scenario
+from mic_controller.scenario import ESTIMATORS, LAWS, OBJECT_STATES, Scenario
 
 GAIN_NAMES = ("m_des", "k_d", "k_p")
 GAIN_PREFIXES = ("object", "ee")
@@ -69,6 +69,15 @@ SPEC = ParamSpec(
             "estimator observer: its bandwidth K_O [1/s] (at most the control rate); default: "
             "the scenario's controller.observer_gain",
             minimum=0.0,
+        ),
+        Param(
+            "object_state",
+            "string",
+            "odom",
+            "where the measured object comes from: odom (/object/odom, e.g. motion capture) or "
+            "kinematics (the arms' forward kinematics through rigid grasps); default: the "
+            "scenario's controller.object_state",
+            choices=OBJECT_STATES,
         ),
         Param(
             "tick_source",
@@ -166,6 +175,7 @@ def scenario_defaults(scenario: Scenario) -> dict[str, Any]:
         "estimator": ctl.estimator,
         "estimator_filter_hz": ctl.estimator_filter_hz or 0.0,
         "observer_gain": ctl.observer_gain,
+        "object_state": ctl.object_state,
         "control_rate_hz": scenario.physics.control_rate_hz,
     }
     for prefix, spec in (("object", ctl.object_gains), ("ee", ctl.ee_gains)):
@@ -179,6 +189,7 @@ SCENARIO_KEYS = {
     "estimator": "controller.estimator",
     "estimator_filter_hz": "controller.estimator_filter_hz",
     "observer_gain": "controller.observer_gain",
+    "object_state": "controller.object_state",
     "control_rate_hz": "physics.control_rate_hz",
     **{
         f"{prefix}_{name}": f"controller.{prefix}_gains.{name}"
@@ -260,6 +271,14 @@ def configure(
             f"({period_ns * 1e-9:g} s), got {timeout_ns * 1e-9:g}"
         )
     object_gains, ee_gains = gains("object", values), gains("ee", values)
+    if values["object_state"] == "kinematics":
+        compliant = [g.arm for g in scenario.grasps if not g.rigid]
+        if compliant:
+            raise ParameterError(
+                f"parameter 'object_state' kinematics needs rigid grasps: the grasps of "
+                f"{', '.join(compliant)} are compliant, so the object moves apart from the "
+                "end-effectors and their kinematics cannot tell where it is (use odom)"
+            )
     filter_hz = values["estimator_filter_hz"]
     scenario = replace(
         scenario,
@@ -291,6 +310,7 @@ def configure(
             sensor_timeout_wall_s=values["sensor_timeout_wall_s"],
             sensor_period_ns=period_ns,
             wait_for_subscriber=values["wait_for_subscriber"],
+            object_state=values["object_state"],
             envelope=EnvelopeConfig(
                 grasp_tolerance_m=values["grasp_tolerance_m"],
                 grasp_tolerance_rad=values["grasp_tolerance_rad"],

@@ -37,10 +37,15 @@ class Counters:
 
 
 class SampleStore:
-    """The newest sample of each input, by topic, in the order given."""
+    """The newest sample of each input, by topic, in the order given; ``optional`` inputs are
+    held when they come but no tick waits for them nor is stale without them."""
 
-    def __init__(self, inputs: Iterable[str]) -> None:
+    def __init__(self, inputs: Iterable[str], optional: Iterable[str] = ()) -> None:
         self.latest: dict[str, Latest] = {topic: Latest() for topic in inputs}
+        for topic in optional:
+            self.latest.setdefault(topic, Latest())
+        skip = set(optional)
+        self.required = {t: s for t, s in self.latest.items() if t not in skip}
 
     def __getitem__(self, topic: str) -> Latest:
         return self.latest[topic]
@@ -50,18 +55,18 @@ class SampleStore:
 
     def complete(self, stamp_ns: int) -> bool:
         """Every input has delivered (or had refused) its sample of ``stamp_ns``."""
-        return all(stamp_ns in (s.stamp_ns, s.refused_stamp_ns) for s in self.latest.values())
+        return all(stamp_ns in (s.stamp_ns, s.refused_stamp_ns) for s in self.required.values())
 
     def behind(self, stamp_ns: int, timeout_ns: int) -> bool:
         """Some input's newest sample is more than ``timeout_ns`` older than ``stamp_ns``."""
-        return any(stamp_ns - s.stamp_ns > timeout_ns for s in self.latest.values())
+        return any(stamp_ns - s.stamp_ns > timeout_ns for s in self.required.values())
 
     def stale(self, stamp_ns: int, timeout_ns: int) -> list[str]:
         """The inputs a tick at ``stamp_ns`` may not use: never received, older than
         ``timeout_ns``, or refused at that very stamp (and not received at it)."""
         return [
             topic
-            for topic, s in self.latest.items()
+            for topic, s in self.required.items()
             if s.value is None
             or stamp_ns - s.stamp_ns > timeout_ns
             or (s.refused_stamp_ns == stamp_ns and s.stamp_ns != stamp_ns)

@@ -28,7 +28,8 @@ from typing import Any, Protocol
 import numpy as np
 
 from mic_controller import topics
-from mic_controller.core.laws import ArmState, ControllerInput, CooperativeController
+from mic_controller.core.laws import ArmState, ControllerInput, CooperativeController, ObjectState
+from mic_controller.core.object_kinematics import end_effector_state, object_state_from_arms
 from mic_controller.core.trajectory import RigidMotion, Trajectory
 from mic_controller.rules.envelope import Envelope, EnvelopeConfig
 from mic_controller.rules.gate import TickGate
@@ -74,6 +75,7 @@ class CycleConfig:
     sensor_period_ns: int
     wait_for_subscriber: str  # a node name, or empty
     envelope: EnvelopeConfig = field(default_factory=EnvelopeConfig)  # start, ramps, stop
+    object_state: str = "odom"  # odom: /object/odom; kinematics: from the arms (rigid grasps)
 
 
 class TickCycle:
@@ -98,7 +100,11 @@ class TickCycle:
         inputs += [topics.ft_wrench(arm) for arm in config.arm_names]
         if config.needs_contact:
             inputs.append(topics.CONTACT_WRENCH)
-        self.samples = SampleStore(inputs)
+        self.from_kinematics = config.object_state == "kinematics"
+        self.samples = SampleStore(inputs, [topics.OBJECT_ODOM] if self.from_kinematics else [])
+        # The measured object of the last tick: /object/odom's, or the arms' estimate.
+        self.object: ObjectState | None = None
+        self._controller = controller
         self.counters = Counters()
         self.gate = TickGate(config.tick_source, bool(config.wait_for_subscriber))
         self.law = SafeStep(controller, log)
@@ -227,7 +233,7 @@ class TickCycle:
 
     def check_missing(self) -> None:
         """Name each input that has not arrived (see ``MISSING_PATIENCE_S``), once."""
-        latest = self.samples.latest
+        latest = self.samples.required
         arrived = [s.received_wall for s in latest.values() if s.received_wall >= 0.0]
         now = self.clock()
         if not arrived:
@@ -268,6 +274,12 @@ class TickCycle:
         stale = self.samples.stale(stamp, timeout)
         q_all, qdot_all = self.samples[topics.JOINT_STATES].value
         arms_q = [q_all[s] for s in self._arm_slices]
+        if self.from_kinematics:
+            self.object = self._object_from_arms(arms_q, qdot_all)
+            if self.object is None:
+                stale.append("the object from the arms' kinematics")
+        else:
+            self.object = self.samples[topics.OBJECT_ODOM].value
         if stale:
             self.counters.stale_ticks += 1
             for topic in stale:
@@ -282,15 +294,34 @@ class TickCycle:
         result = self.law.step(
             lambda: self._inputs(stamp, arms_q, qdot_all), arms_q, bool(stale), stamp
         )
-        result = self.envelope.shape(
-            stamp, result, arms_q, self.samples[topics.OBJECT_ODOM].value, self.config.arm_names
-        )
+        result = self.envelope.shape(stamp, result, arms_q, self.object, self.config.arm_names)
         self.outputs.send(stamp, result, time.perf_counter() - started)
         self.counters.ticks += 1
         # The next tick's desired motion, now that this one's command is out: in lockstep the
         # next sample comes a sensor period on, and the tick waiting for it need not sample.
         following = stamp + self.config.sensor_period_ns
         self._next_desired = (following, self.trajectory, self.trajectory.sample(following * 1e-9))
+
+    def _object_from_arms(
+        self, arms_q: list[np.ndarray], qdot_all: np.ndarray
+    ) -> ObjectState | None:
+        """The object's pose and twist from the arms' forward kinematics and the rigid grasps
+        (:func:`mic_controller.core.object_kinematics.object_state_from_arms`); None, named
+        once, when the arms disagree beyond its tolerance."""
+        controller = self._controller
+        try:
+            states = [
+                end_effector_state(arm, q, qdot_all[s])
+                for arm, q, s in zip(controller.arms, arms_q, self._arm_slices, strict=True)
+            ]
+            estimate = object_state_from_arms(
+                states, controller.grasps, names=self.config.arm_names
+            )
+        except ValueError as exc:
+            self.once.warning("kinematics", f"{exc}: sending gravity compensation, not the law")
+            return None
+        self.once.clear("kinematics")
+        return estimate.state
 
     def _desired_at(self, stamp: int) -> RigidMotion:
         """The desired object motion at ``stamp`` [ns]: the one sampled after the last tick
@@ -309,8 +340,6 @@ class TickCycle:
             for name, q, s in zip(self.config.arm_names, arms_q, self._arm_slices, strict=True)
         ]
         contact = samples[topics.CONTACT_WRENCH].value if self.config.needs_contact else None
-        desired = self.desired
-        assert desired is not None  # sampled at the start of the tick
-        return ControllerInput(
-            stamp * 1e-9, samples[topics.OBJECT_ODOM].value, arms, desired, contact
-        )
+        desired, obj = self.desired, self.object
+        assert desired is not None and obj is not None  # the law runs on fresh inputs only
+        return ControllerInput(stamp * 1e-9, obj, arms, desired, contact)

@@ -21,6 +21,7 @@ from mic_controller.scenario.schema import (
     AXIS_NAMES,
     ESTIMATORS,
     LAWS,
+    OBJECT_STATES,
     ActuatorSpec,
     ArmSpec,
     ChainPlantSpec,
@@ -273,6 +274,7 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
             observer_gain=n.number(
                 "observer_gain", OBSERVER_GAIN, minimum=0.0, exclusive_minimum=True
             ),
+            object_state=n.string("object_state", "odom", choices=OBJECT_STATES),
         )
 
     ctl = with_node(ctl_node, controller)

@@ -20,6 +20,7 @@ from mic_controller.core.estimator import OBSERVER_GAIN
 AXIS_NAMES = {"x": 0, "y": 1, "z": 2, "rx": 3, "ry": 4, "rz": 5}
 LAWS = ("mic", "oic", "impedance")
 ESTIMATORS = ("exact", "fd1", "fd2", "fd3", "desired", "commanded", "observer")
+OBJECT_STATES = ("odom", "kinematics")  # where the controller gets the measured object from
 
 
 @dataclass(frozen=True)
@@ -174,6 +175,7 @@ class ControllerSpec:
     squeeze_pairs: list[tuple[int, int]]
     squeeze_forces: list[float]
     observer_gain: float = OBSERVER_GAIN  # estimator observer: its bandwidth K_O [1/s]
+    object_state: str = "odom"  # odom: /object/odom; kinematics: from the arms (rigid grasps)
 
 
 @dataclass(frozen=True)

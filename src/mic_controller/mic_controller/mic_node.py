@@ -34,7 +34,6 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from mic_controller import topics
-from mic_controller.factory import wrist_sensors
 from mic_controller.parameters import ParameterError
 from mic_controller.ros_runtime import (
     StartupError,
@@ -106,10 +105,7 @@ class MicNode(Node):
         self.latest = self.cycle.samples.latest
 
         self.inputs = inputs = Inputs(
-            self.cycle,
-            self.all_joints,
-            lambda data: deserialize_message(data, SimSensors),
-            wrist_sensors(scenario, controller),  # arms[].ft_sensor: wrenches in their frames
+            self.cycle, self.all_joints, lambda data: deserialize_message(data, SimSensors)
         )
         if config.sensor_input == "sim_sensors":
             self._subscribe_raw(

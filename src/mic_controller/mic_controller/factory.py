@@ -6,6 +6,7 @@ import numpy as np
 
 from mic_controller.core.arm_model import ArmModel
 from mic_controller.core.estimator import ContactEstimator
+from mic_controller.core.ft_sensor import Tool, WristSensor
 from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.laws import CooperativeController, Grasp, Law, SqueezeSetpoint
 from mic_controller.core.object_dynamics import RigidObject
@@ -37,7 +38,24 @@ def arm_model(spec: ArmSpec, gravity: np.ndarray) -> ArmModel:
     )
     if spec.effort_limits is not None:
         model.effort_limits = spec.effort_limits  # copied in (ArmModel.effort_limits)
+    sensor = spec.ft_sensor
+    if sensor is not None:  # the wrist F/T sensor's frame, under its name
+        model.add_frame(sensor.name, sensor.link, sensor.position, sensor.rotation)
     return model
+
+
+def wrist_sensors(scenario: Scenario, controller: CooperativeController) -> dict[str, WristSensor]:
+    """The wrist F/T sensor of each arm that has one (``arms[].ft_sensor``), by arm name, read
+    through the controller's own arm models (their sensor frames, see :func:`arm_model`)."""
+    sensors = {}
+    for spec, model in zip(scenario.arms, controller.arms, strict=True):
+        s = spec.ft_sensor
+        if s is not None:
+            tool = Tool.create(s.tool_mass, s.tool_com, s.tool_inertia)
+            sensors[spec.name] = WristSensor(
+                model, s.name, tool, s.bias, scenario.physics.gravity, s.remove_inertia
+            )
+    return sensors
 
 
 def rigid_object(scenario: Scenario) -> RigidObject:

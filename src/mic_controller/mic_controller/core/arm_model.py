@@ -222,6 +222,7 @@ class ArmModel:
         self.posture_stiffness = posture_stiffness
         self.posture_damping = posture_damping
         self.data = model.createData()
+        self._frames_data: pin.Data | None = None  # frame_states' scratch space
         self._q = np.zeros(model.nq)  # scratch: q and q' in Pinocchio's order
         self._v = np.zeros(model.nv)
         self._zero = np.zeros(model.nv)
@@ -269,6 +270,79 @@ class ArmModel:
         )
         self.tool_frame = name
         return int(model.addFrame(tool, False))
+
+    def add_frame(
+        self,
+        name: str,
+        parent: str,
+        position: ArrayLike | None = None,
+        rotation: ArrayLike | None = None,
+    ) -> None:
+        """Add the operational frame ``name`` to the model, its origin at ``position`` [m] and
+        its axes ``rotation`` relative to the frame ``parent`` (a link or frame of the URDF),
+        e.g. a wrist force/torque sensor's. The terms of :meth:`compute` do not change;
+        :meth:`frame_states` reads the frame."""
+        model = self.model
+        if not isinstance(name, str) or not name:
+            raise ValueError(f"frame name must be a non-empty string, got {name!r}")
+        if model.existFrame(name):
+            raise ValueError(f"frame {name!r} is already a frame of the arm's model")
+        if not isinstance(parent, str) or not model.existFrame(parent):
+            frames = [str(f.name) for f in model.frames]
+            raise ValueError(f"parent: {parent!r} is not a frame of the model (frames: {frames})")
+        p = np.zeros(3) if position is None else as_finite_array("position", position, (3,))
+        R = np.eye(3) if rotation is None else _rotation("rotation", rotation)
+        pid = int(model.getFrameId(parent))
+        frame = model.frames[pid]
+        model.addFrame(
+            pin.Frame(
+                name,
+                frame.parentJoint,
+                pid,
+                frame.placement * pin.SE3(R, p),
+                pin.FrameType.OP_FRAME,
+            ),
+            False,
+        )
+        self.data = model.createData()  # sized for the new frame (the scratch of compute)
+        self._frames_data = model.createData()  # frame_states' own: compute's is untouched
+
+    @property
+    def ee_frame_name(self) -> str:
+        """The name of the frame the terms refer to: the tool frame, else ``ee_frame``."""
+        return self.tool_frame or self.ee_frame
+
+    def frame_states(
+        self, names: Sequence[str], q: ArrayLike, qdot: ArrayLike
+    ) -> list[tuple[FloatArray, FloatArray, FloatArray]]:
+        """(position [m], rotation (world from frame), twist (6: the origin's velocity [m/s],
+        the angular velocity [rad/s]), world frame) of each frame of ``names`` at joint
+        positions ``q`` and velocities ``qdot`` (command order): one forward kinematics, in
+        scratch space of its own (the next :meth:`compute` is not affected)."""
+        model = self.model
+        data = self._frames_data
+        if data is None:
+            data = self._frames_data = model.createData()
+        qp = np.zeros(model.nq)
+        vp = np.zeros(model.nv)
+        qp[self._index] = as_finite_array("q", q, self._shape)
+        vp[self._index] = as_finite_array("qdot", qdot, self._shape)
+        pin.forwardKinematics(model, data, qp, vp)
+        states = []
+        for name in names:
+            if not model.existFrame(name):
+                raise ValueError(f"{name!r} is not a frame of the arm's model")
+            fid = int(model.getFrameId(name))
+            pose = pin.updateFramePlacement(model, data, fid)
+            twist = pin.getFrameVelocity(model, data, fid, _WORLD).vector
+            states.append(
+                (
+                    np.array(pose.translation, dtype=np.float64),
+                    np.array(pose.rotation, dtype=np.float64),
+                    np.array(twist, dtype=np.float64),
+                )
+            )
+        return states
 
     @staticmethod
     def _parse_task_axes(task_axes: Sequence[int] | None) -> IntArray:

@@ -7,16 +7,24 @@ bridge's one-message tick, is taken whole when it can be (:func:`.intake.read_wh
 gather, one finite check), and otherwise part by part through the readers of its topics, in
 the order of the separate topics' callbacks, /joint_states (which completes the tick) last.
 A sample that fails its checks is refused through the cycle, naming its topic.
+
+The wrist wrench of an arm with a sensor frame (``arms[].ft_sensor``: ``ft_sensors``) arrives
+in that frame and is held mapped to the paper's convention
+(:meth:`mic_controller.core.ft_sensor.WristSensor.to_object`) at the q and q' of the newest
+joint sample: mapped when it arrives, and again with a newer joint sample's before that one
+is stored (which may tick), so a tick maps with its own q. The reading itself is kept for that.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+import itertools
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
 
 from mic_controller import topics
+from mic_controller.core.ft_sensor import WristSensor
 from mic_controller.rules.intake import (
     BundleReader,
     JointIntake,
@@ -36,15 +44,32 @@ from mic_controller.wire.fields import pose_fields, twist_fields, wrench_fields
 
 class Inputs:
     """The input paths of one node into ``cycle``; ``decode_sensors``: bytes of a
-    /sim/sensors sample -> the message (the node's deserializer)."""
+    /sim/sensors sample -> the message (the node's deserializer); ``ft_sensors``: the wrist
+    sensor of each arm that has one, by arm name (:func:`mic_controller.factory.wrist_sensors`)."""
 
     def __init__(
-        self, cycle: TickCycle, joints: list[str], decode_sensors: Callable[[bytes], Any]
+        self,
+        cycle: TickCycle,
+        joints: list[str],
+        decode_sensors: Callable[[bytes], Any],
+        ft_sensors: Mapping[str, WristSensor] | None = None,
     ) -> None:
         self.cycle = cycle
         self.config = cycle.config
         self.joints = JointIntake(joints)
         self.decode_sensors = decode_sensors
+        sensors = dict(ft_sensors or {})
+        unknown = [a for a in sensors if a not in self.config.arm_names]
+        if unknown:
+            raise ValueError(f"ft_sensors: {unknown} are not arms of the controller")
+        offsets = list(itertools.accumulate(self.config.arm_joints, initial=0))
+        # wrist topic -> (the arm's joints in the controller order, its sensor)
+        self.ft_sensors = {
+            topics.ft_wrench(arm): (slice(offsets[i], offsets[i + 1]), sensors[arm])
+            for i, arm in enumerate(self.config.arm_names)
+            if arm in sensors
+        }
+        self._readings: dict[str, tuple[int, np.ndarray]] = {}  # topic: (stamp, reading)
         self.wrench_topics = [topics.ft_wrench(arm) for arm in self.config.arm_names]
         if self.config.needs_contact:
             self.wrench_topics.append(topics.CONTACT_WRENCH)
@@ -72,6 +97,8 @@ class Inputs:
         except RefusedError as exc:
             self.cycle.refuse(topics.JOINT_STATES, str(exc), stamp)
             return False
+        if self.ft_sensors:
+            self._remap(stamp, values)
         self.cycle.store(topics.JOINT_STATES, stamp, values)
         self.joints.accept(layout)  # the in-place path reads the last accepted layout
         return True
@@ -81,9 +108,45 @@ class Inputs:
         self._take_joints(image.stamp().get_ns(), position, velocity, self.joints.index)
 
     def _take_joints(self, stamp: int, position: Any, velocity: Any, index: np.ndarray) -> bool:
-        return self.take(
-            topics.JOINT_STATES, stamp, lambda: joint_values(position, velocity, index)
-        )
+        if not self.ft_sensors:
+            return self.take(
+                topics.JOINT_STATES, stamp, lambda: joint_values(position, velocity, index)
+            )
+
+        def read() -> tuple[np.ndarray, np.ndarray]:
+            values = joint_values(position, velocity, index)
+            self._remap(stamp, values)
+            return values
+
+        return self.take(topics.JOINT_STATES, stamp, read)
+
+    # -- wrist sensors in their own frames
+    def _map(
+        self, topic: str, reading: np.ndarray, stamp: int, joints: tuple[np.ndarray, np.ndarray]
+    ) -> np.ndarray:
+        arm, sensor = self.ft_sensors[topic]
+        q_all, qdot_all = joints
+        return sensor.to_object(reading, q_all[arm], qdot_all[arm], stamp * 1e-9)
+
+    def _wrist(self, topic: str, stamp: int, reading: np.ndarray) -> np.ndarray:
+        """The held value of a wrist sensor's ``reading`` (checked, sensor frame) at ``stamp``:
+        mapped at the newest joint sample (NaN before there is one: no tick runs then, and
+        the first joint sample maps it)."""
+        self._readings[topic] = (stamp, reading)
+        joints = self.cycle.samples[topics.JOINT_STATES]
+        if joints.value is None:
+            return np.full(6, np.nan)
+        return self._map(topic, reading, joints.stamp_ns, joints.value)
+
+    def _remap(self, stamp: int, joints: tuple[np.ndarray, np.ndarray]) -> None:
+        """Map each held wrist reading again at a joint sample (``stamp``, (q, q')) about to be
+        stored: not at one older than the sample held (which the cycle drops as late)."""
+        if stamp < self.cycle.samples[topics.JOINT_STATES].stamp_ns:
+            return
+        for topic, (held_ns, reading) in self._readings.items():
+            latest = self.cycle.samples[topic]
+            if latest.stamp_ns == held_ns:  # the reading of the sample held
+                latest.value = self._map(topic, reading, stamp, joints)
 
     def odom_message(self, msg: Any) -> bool:
         values = odom_values(msg)
@@ -105,6 +168,9 @@ class Inputs:
         """For the wrench topic ``topic``: take a message, an image of one, a stamp [ns] and a
         wrench, each checking what it is given."""
 
+        if topic in self.ft_sensors:
+            return self._sensor_handlers(topic)
+
         def on_message(msg: Any) -> bool:
             return self.take(topic, stamp_ns(msg), lambda: wrench(wrench_values(msg)))
 
@@ -113,6 +179,30 @@ class Inputs:
 
         def take(stamp: int, w: np.ndarray) -> bool:
             return self.take(topic, stamp, lambda: wrench(w))
+
+        return on_message, on_image, take
+
+    def _sensor_handlers(
+        self, topic: str
+    ) -> tuple[
+        Callable[[Any], bool],
+        Callable[[Any], None],
+        Callable[[int, np.ndarray], bool],
+    ]:
+        """:meth:`wrench_handlers` of an arm's wrist sensor: its frame expected, and mapped."""
+        frame = self.ft_sensors[topic][1].frame
+
+        def on_message(msg: Any) -> bool:
+            stamp = stamp_ns(msg)
+            return self.take(
+                topic, stamp, lambda: self._wrist(topic, stamp, wrench(wrench_values(msg, frame)))
+            )
+
+        def on_image(image: Any) -> None:
+            take(image.stamp().get_ns(), image.wrench("wrench").copy())
+
+        def take(stamp: int, w: np.ndarray) -> bool:
+            return self.take(topic, stamp, lambda: self._wrist(topic, stamp, wrench(w)))
 
         return on_message, on_image, take
 
@@ -140,10 +230,21 @@ class Inputs:
         _, readers, bundle = self._sensors_views
         whole = read_whole(bundle) if self.take_whole else None
         if whole is not None:
+            if self.ft_sensors:
+                self._map_whole(*whole)
             self.cycle.store_whole(bundle.held, *whole)
             return
         for read in readers:
             read()
+
+    def _map_whole(self, stamp: int, parts: list[Any]) -> None:
+        """The wrist readings of a /sim/sensors tick taken whole (:func:`.read_whole`: the arms'
+        wrenches first, /joint_states last), mapped in place at its own joint sample."""
+        for i, arm in enumerate(self.config.arm_names):
+            topic = topics.ft_wrench(arm)
+            if topic in self.ft_sensors:
+                self._readings[topic] = (stamp, parts[i])
+                parts[i] = self._map(topic, parts[i], stamp, parts[-1])
 
     def _sensor_readers(self, image: Any) -> tuple[list[Callable[[], object]], BundleReader]:
         """For a /sim/sensors image of an accepted layout: a reader per part, in take order,

@@ -6,8 +6,11 @@ object with the fields of the ROS message (``msg.header.stamp.sec``, ...), so th
 needs no message package.
 
 Contracts (see :mod:`mic_controller.topics`): /joint_states names ``<arm>_<joint>``, any order
-and any extra joints; positions [rad or m] and velocities, all finite. Wrist and contact
-wrenches in the world frame (``frame_id`` empty or ``world``) [N, N m]. /object/odom: the pose
+and any extra joints; positions [rad or m] and velocities, all finite. Contact wrenches, and
+wrist wrenches of arms without a sensor frame, in the world frame (``frame_id`` empty or
+``world``) [N, N m]; the wrist wrench of an arm with ``arms[].ft_sensor`` in that sensor's
+frame (``frame_id`` its name; mapped by :class:`mic_controller.core.ft_sensor.WristSensor`).
+A frame_id other than the one expected is refused, naming it. /object/odom: the pose
 of the object's centre of mass in the world frame, its twist in the body frame
 (nav_msgs/Odometry's ``child_frame_id``), a non-zero quaternion.
 """
@@ -135,15 +138,29 @@ def odometry(pose: np.ndarray, body_twist: np.ndarray) -> ObjectState:
     return object_state(pose, body_twist, rotation)
 
 
-def wrench_frame(frame_id: str) -> None:
-    """RefusedError unless ``frame_id`` is the world frame (or empty)."""
-    if frame_id not in ("", topics.WORLD_FRAME):
-        raise RefusedError(f"frame_id {frame_id!r}: wrenches must be in {topics.WORLD_FRAME!r}")
+def wrench_frame(frame_id: str, expected: str = topics.WORLD_FRAME) -> None:
+    """RefusedError unless ``frame_id`` is ``expected``: the world frame (or empty) for a
+    wrench at the grasp point, or an arm's wrist sensor frame (``arms[].ft_sensor.name``).
+    The reason's cause (before its first colon) names the frame, so that each unknown frame
+    is reported once."""
+    if frame_id == expected or (frame_id == "" and expected == topics.WORLD_FRAME):
+        return
+    if expected == topics.WORLD_FRAME:
+        raise RefusedError(
+            f"frame_id {frame_id!r} is not a frame mic_node knows: this wrench must be in "
+            f"{topics.WORLD_FRAME!r}, at the grasp point (a wrist sensor's own frame needs "
+            "its arms[].ft_sensor in the scenario)"
+        )
+    raise RefusedError(
+        f"frame_id {frame_id!r} is not the frame of this arm's wrist sensor: expected "
+        f"{expected!r} (the scenario's arms[].ft_sensor.name)"
+    )
 
 
-def wrench_values(msg: Any) -> np.ndarray:
-    """A geometry_msgs/WrenchStamped's force and torque (6), its frame checked."""
-    wrench_frame(msg.header.frame_id)
+def wrench_values(msg: Any, frame: str = topics.WORLD_FRAME) -> np.ndarray:
+    """A geometry_msgs/WrenchStamped's force and torque (6), its frame checked against
+    ``frame`` (:func:`wrench_frame`)."""
+    wrench_frame(msg.header.frame_id, frame)
     f, m = msg.wrench.force, msg.wrench.torque
     return np.array([f.x, f.y, f.z, m.x, m.y, m.z], dtype=np.float64)
 

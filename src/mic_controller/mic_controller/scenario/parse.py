@@ -26,6 +26,7 @@ from mic_controller.scenario.schema import (
     ArmSpec,
     ChainPlantSpec,
     ControllerSpec,
+    FtSensorSpec,
     GainsSpec,
     GraspSpec,
     ObjectSpec,
@@ -80,6 +81,32 @@ def _trajectory(node: Node, initial_position: np.ndarray) -> TrajectorySpec:
     )
 
 
+def _ft_sensor(node: Node, arm: str, ee_frame: str) -> FtSensorSpec:
+    tool = node.child("tool", {})
+    bias = node.child("bias", {})
+    sensor = FtSensorSpec(
+        name=node.string("name", f"{arm}_ft_sensor"),
+        link=node.string("link", ee_frame),
+        position=node.vector("position", 3, default=[0.0, 0.0, 0.0]),
+        rotation=rotation_from_rpy(node.vector("rpy", 3, default=[0.0, 0.0, 0.0])),
+        tool_mass=tool.number("mass", 0.0, minimum=0.0),
+        tool_com=tool.vector("com", 3, default=[0.0, 0.0, 0.0]),
+        tool_inertia=np.diag(tool.vector("inertia", 3, default=[0.0, 0.0, 0.0], minimum=0.0)),
+        bias=np.concatenate(
+            [
+                bias.vector("force", 3, default=[0.0, 0.0, 0.0]),
+                bias.vector("torque", 3, default=[0.0, 0.0, 0.0]),
+            ]
+        ),
+        remove_inertia=node.boolean("remove_inertia", False),
+    )
+    tool.check_unknown()
+    bias.check_unknown()
+    if sensor.name == "world":
+        node.fail("must not be 'world' (the frame of the world-frame contract)", "name")
+    return sensor
+
+
 def _arm(node: Node, base_dir: Path) -> ArmSpec:
     urdf_ref = node.string("urdf")
     try:
@@ -115,6 +142,12 @@ def _arm(node: Node, base_dir: Path) -> ArmSpec:
         posture_stiffness=node.number("posture_stiffness", 0.0, minimum=0.0),
         posture_damping=node.number("posture_damping", 0.0, minimum=0.0),
         robot_compensates_gravity=node.boolean("robot_compensates_gravity", False),
+        ft_sensor=with_node(
+            node.child("ft_sensor"),
+            lambda n: _ft_sensor(n, node.string("name"), node.string("ee_frame")),
+        )
+        if node.raw("ft_sensor", None) is not None
+        else None,
     )
 
 
@@ -215,6 +248,8 @@ def parse_scenario(data: Any, source: Path) -> Scenario:
         )
         if len(arms) != 1 or len(arms[0].joints) != 1:
             top.fail("a chain_1dof plant has exactly one arm with one joint", "plant")
+        if arms[0].ft_sensor is not None:
+            top.fail("a chain_1dof plant reports the world-frame wrench: no ft_sensor", "plant")
     actuator = with_node(
         top.child("actuator", {"type": "none"}),
         lambda n: ActuatorSpec(

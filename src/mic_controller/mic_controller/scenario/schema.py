@@ -24,6 +24,26 @@ OBJECT_STATES = ("odom", "kinematics")  # where the controller gets the measured
 
 
 @dataclass(frozen=True)
+class FtSensorSpec:
+    """A wrist force/torque sensor: the frame ``name`` at ``position`` [m] with axes
+    ``rotation`` relative to the URDF link ``link``; the tool below it (everything between the
+    sensor and the grasp): ``tool_mass`` [kg], ``tool_com`` [m] (sensor frame), ``tool_inertia``
+    [kg m^2] (about its centre of mass, sensor frame); the sensor's constant ``bias`` (6:
+    force [N], torque [N m], sensor frame); ``remove_inertia``: mic_node also removes the
+    tool's inertial wrench (see mic_controller.core.ft_sensor)."""
+
+    name: str
+    link: str
+    position: np.ndarray
+    rotation: np.ndarray
+    tool_mass: float
+    tool_com: np.ndarray
+    tool_inertia: np.ndarray  # 3x3
+    bias: np.ndarray
+    remove_inertia: bool = False
+
+
+@dataclass(frozen=True)
 class ArmSpec:
     """One arm: its controller model (URDF), placement, joints and limits."""
 
@@ -43,6 +63,9 @@ class ArmSpec:
     # The robot adds its own gravity torque to what it is sent (Franka FCI, KUKA FRI in torque
     # mode): mic_node leaves it out of its efforts, sim_node's plant adds it (emulation).
     robot_compensates_gravity: bool = False
+    # A wrist F/T sensor in its own frame; None: the wrist wrench is the world-frame wrench at
+    # the grasp point (topics.py).
+    ft_sensor: FtSensorSpec | None = None
 
 
 @dataclass(frozen=True)

@@ -4,16 +4,18 @@ Per tick i (sim time t = i * 1 ms): /clock, /joint_states (14 joints), two
 /<arm>/ft_sensor/wrench, /object/odom, /sim/contact_wrench, /mic/effort_command,
 /mic/state, two /<arm>/effort_controller/commands (10 messages), and /sim/status every
 ``STATUS_EVERY`` ticks. Every field is a function of i (:class:`RunStream`), so a test
-rebuilds exactly what was published.
+rebuilds exactly what was published, and every message carries its tick number
+(:func:`tick_of` reads it back).
 
-    publish_run_stream.py --rate HZ --ticks N [--wait-subscribers S] [--wait-for TOPIC ...]
-                          [--ack-timeout S]
+    publish_run_stream.py --rate HZ --ticks N [--depth N] [--wait-subscribers S]
+                          [--wait-for TOPIC ...] [--ack-timeout S]
 
 Waits until every publisher (or those of --wait-for) is matched (the recorder discovered
-the topics), publishes N ticks at HZ on the wall clock, waits (at most --ack-timeout) for
-the reliable acknowledgements and prints one JSON line:
-{"published": {topic: count}, "tick_wall_ns": [...], "ticks": N, "rate_hz": HZ}.
-SIGINT ends it early (the JSON still says what was published).
+the topics), publishes N ticks at HZ on the wall clock (reliable, keep last --depth),
+waits (at most --ack-timeout) for the reliable acknowledgements and prints one JSON line:
+{"published": {topic: count}, "tick_wall_ns": [...], "tick_published_ns": [...], "ticks": N,
+"rate_hz": HZ, "elapsed_s": S}: per tick the wall time [ns] before its first and after its
+last publish. SIGINT ends it early (the JSON still says what was published).
 """
 
 from __future__ import annotations
@@ -22,6 +24,7 @@ import argparse
 import json
 import math
 import signal
+import struct
 import sys
 import time
 from typing import Any
@@ -32,6 +35,7 @@ from geometry_msgs.msg import Vector3, Wrench, WrenchStamped
 from nav_msgs.msg import Odometry
 from rclpy.duration import Duration
 from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
@@ -162,10 +166,25 @@ TYPES: dict[str, Any] = {
 }
 
 
+_STAMP = struct.Struct("<iI")  # the first field after the CDR header: a header's or /clock's stamp
+
+
+def tick_of(topic: str, data: bytes) -> int:
+    """The tick number of a message of the stream, from its CDR bytes: the stamp, or for the
+    per-arm commands (no stamp) their first effort, 0.5 * 7 k - 3 + 1e-3 i for arm k."""
+    if TYPES[topic] is Float64MultiArray:
+        arm = next(k for k, a in enumerate(ARMS) if topic == f"/{a}/effort_controller/commands")
+        first = deserialize_message(data, Float64MultiArray).data[0]
+        return round((first - (3.5 * arm - 3.0)) * 1000.0)
+    sec, nanosec = _STAMP.unpack_from(data, 4)
+    return (sec * 1_000_000_000 + nanosec) // DT_NS
+
+
 def main() -> int:
     p = argparse.ArgumentParser()
     p.add_argument("--rate", type=float, default=1000.0, help="ticks per second (wall clock)")
     p.add_argument("--ticks", type=int, default=1000)
+    p.add_argument("--depth", type=int, default=10, help="publisher queue depth (keep last)")
     p.add_argument("--wait-subscribers", type=float, default=20.0, help="at most [s]")
     p.add_argument(
         "--wait-for",
@@ -181,7 +200,7 @@ def main() -> int:
     signal.signal(signal.SIGINT, lambda *_: stop.update(now=True))
     signal.signal(signal.SIGTERM, lambda *_: stop.update(now=True))
     node = rclpy.create_node("run_stream_publisher")
-    qos = QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE)
+    qos = QoSProfile(depth=args.depth, reliability=ReliabilityPolicy.RELIABLE)
     pubs = {topic: node.create_publisher(kind, topic, qos) for topic, kind in TYPES.items()}
     deadline = time.monotonic() + args.wait_subscribers
     while not stop["now"] and time.monotonic() < deadline:
@@ -196,6 +215,7 @@ def main() -> int:
     stream = RunStream()
     published = dict.fromkeys(TYPES, 0)
     tick_wall_ns: list[int] = []
+    tick_published_ns: list[int] = []
     period = 1.0 / args.rate
     start = time.monotonic()
     for i in range(args.ticks):
@@ -208,6 +228,7 @@ def main() -> int:
         for topic, msg in stream.at(i):
             pubs[topic].publish(msg)
             published[topic] += 1
+        tick_published_ns.append(time.time_ns())
     elapsed = time.monotonic() - start
     ack_deadline = time.monotonic() + args.ack_timeout
     for pub in pubs.values():
@@ -222,6 +243,7 @@ def main() -> int:
                 "rate_hz": args.rate,
                 "elapsed_s": elapsed,
                 "tick_wall_ns": tick_wall_ns,
+                "tick_published_ns": tick_published_ns,
             }
         ),
         flush=True,

@@ -201,6 +201,27 @@ def test_arms_that_compensate_their_own_gravity_close_the_same_loop(
     assert own["saturation"]["ticks_saturated"] == 0
 
 
+def test_with_rigid_grasps_the_object_from_the_arms_tracks_like_odometry(
+    procs: Processes, tmp_path: Path
+) -> None:
+    """dual_arm_box_rigid (sensor noise on): MIC with object_state kinematics (the object's
+    pose and twist from the arms' forward kinematics, no /object/odom) holds the contact the
+    run with odometry holds: steady contact force within 5 %, no saturated tick."""
+    odom = mic_run(procs, tmp_path / "odom", "dual_arm_box_rigid", "mic")
+    kinematics = mic_run(
+        procs,
+        tmp_path / "kinematics",
+        "dual_arm_box_rigid",
+        "mic",
+        "--set",
+        "controller.object_state=kinematics",
+    )
+    steady = odom["contact"]["fc_steady_n"]
+    assert kinematics["contact"]["fc_steady_n"] == pytest.approx(steady, rel=0.05)
+    assert kinematics["contact"]["fc_pp_n"] < 1.0
+    assert kinematics["saturation"]["ticks_saturated"] == odom["saturation"]["ticks_saturated"] == 0
+
+
 def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
     dual_runs: dict[str, dict[str, Any]],
 ) -> None:

@@ -57,8 +57,13 @@ class SensorImages:
     /sim/sensors (all of them in one), /clock, /joint_states, the wrist wrenches (arm order),
     /object/odom, /sim/contact_wrench."""
 
-    def __init__(self, joint_names: list[str], arm_names: list[str]) -> None:
+    def __init__(
+        self, joint_names: list[str], arm_names: list[str], wrench_frames: list[str] | None = None
+    ) -> None:
+        """``wrench_frames``: each arm's wrist wrench frame_id (default ``world``; a wrist
+        sensor's own frame for an arm with ``ft_sensor``)."""
         n, arms = len(joint_names), len(arm_names)
+        frames = wrench_frames or [topics.WORLD_FRAME] * arms
         # The object's quaternion and body-frame twist of the tick fill() wrote.
         self._quaternion = np.array([0.0, 0.0, 0.0, 1.0])
         self._body_twist = np.zeros(6)
@@ -67,14 +72,14 @@ class SensorImages:
         world = Header(frame_id=topics.WORLD_FRAME)
         odom = Odometry(header=world, child_frame_id=topics.OBJECT_FRAME)
         self.joints = WireImage(js)
-        self.wrenches = [WireImage(WrenchStamped(header=world)) for _ in range(arms)]
+        self.wrenches = [WireImage(WrenchStamped(header=Header(frame_id=f))) for f in frames]
         self.odom = WireImage(odom)
         self.contact = WireImage(WrenchStamped(header=world))
         self.bundle = WireImage(
             SimSensors(
                 joint_states=js,
                 arm_names=arm_names,
-                wrist_wrenches=[WrenchStamped(header=world) for _ in range(arms)],
+                wrist_wrenches=[WrenchStamped(header=Header(frame_id=f)) for f in frames],
                 object_odom=odom,
                 contact_wrench=WrenchStamped(header=world),
             )

@@ -120,7 +120,15 @@ class SimNode(Node):
         self._status_period, self._clock_period = config.status_period, config.clock_period
         self._polling, self._separate_after = config.polling, config.separate_after_command
         self._tick_limit = config.tick_limit
-        self.noise = SensorNoise(scenario.sensors)
+        self.noise = SensorNoise(
+            scenario.sensors,
+            [None if a.ft_sensor is None else a.ft_sensor.bias for a in scenario.arms],
+        )
+        # arms[].ft_sensor: the wrist wrench in the sensor's frame (MultibodyPlant.ft_readings)
+        ft_readings = getattr(self.plant, "ft_readings", None)
+        self._ft_readings = (
+            ft_readings if any(a.ft_sensor is not None for a in scenario.arms) else None
+        )
         self.tick = 0
         self.watchdog = Watchdog(config.watchdog_timeout_s)
         arms = command_arms(scenario, getattr(self.plant, "effort_limits", None))
@@ -157,7 +165,14 @@ class SimNode(Node):
         self._spun_wall = 0.0
         self._sensor_tick = -1
         self._separate_sent_tick = -1
-        self._sensors = SensorImages(joint_names, arm_names)
+        self._sensors = SensorImages(
+            joint_names,
+            arm_names,
+            [
+                topics.WORLD_FRAME if a.ft_sensor is None else a.ft_sensor.name
+                for a in scenario.arms
+            ],
+        )
         self._bundle_bytes = b""
         self._sensor_bytes: list[bytes] = []  # /clock and the separate topics
         self._separate_pending: Measurement | None = None  # their values, not yet written
@@ -219,7 +234,9 @@ class SimNode(Node):
         """Publish this tick's sensors. A re-publication of the same tick (lockstep, before the
         first command) sends the very same bytes: the noise is drawn once per tick."""
         if self._sensor_tick != self.tick:
-            measurement = self.noise.apply(self.plant.measure())
+            true = self.plant.measure()
+            readings = None if self._ft_readings is None else self._ft_readings(true)
+            measurement = self.noise.apply(true, readings)
             self._bundle_bytes = self._sensors.fill(self.now_ns(), measurement)
             self._separate_pending = measurement
             self._sensor_tick = self.tick

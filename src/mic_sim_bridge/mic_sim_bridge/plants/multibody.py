@@ -3,7 +3,8 @@ compliant 6-DOF spring-dampers (or fixed constraints), a wall (penalty on the bo
 or Bullet's contact solver).
 
 The per-physics-step arithmetic (grasp springs, the penalty wall) is
-:mod:`mic_sim_bridge.plant_kernel`'s. Positions [m], rotations as matrices, twists (linear
+:mod:`mic_sim_bridge.plant_kernel`'s. An arm with a wrist force/torque sensor
+(``arms[].ft_sensor``) has its reading made by :meth:`MultibodyPlant.ft_readings`. Positions [m], rotations as matrices, twists (linear
 [m/s], angular [rad/s]), wrenches (force [N], moment [N m]), all in the world frame.
 """
 
@@ -14,6 +15,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from mic_controller.core.ft_sensor import MotionDifference, Tool, sensor_reading
 from mic_controller.core.spatial import (
     cross,
     quaternion_from_rotation,
@@ -40,6 +42,9 @@ class _Arm:
     applied: np.ndarray
     movable: list[int]  # every non-fixed joint of the body (PyBullet's dynamics calls want all)
     max_hold_damping: np.ndarray | None = None
+    ft_link: int = -1  # the link the wrist F/T sensor is attached to (arms[].ft_sensor)
+    tool: Tool | None = None  # the tool below the sensor
+    tool_motion: MotionDifference | None = None
 
 
 def _matrix(quat: tuple[float, ...]) -> np.ndarray:
@@ -174,7 +179,7 @@ class MultibodyPlant:
             for j in range(pb.getNumJoints(body, physicsClientId=client))
             if pb.getJointInfo(body, j, physicsClientId=client)[2] != pb.JOINT_FIXED
         ]
-        return _Arm(
+        arm = _Arm(
             spec,
             body,
             joints,
@@ -184,6 +189,17 @@ class MultibodyPlant:
             np.zeros(len(joints)),
             movable,
         )
+        sensor = spec.ft_sensor
+        if sensor is not None:
+            if sensor.link not in links:
+                raise PlantError(
+                    f"arm {spec.name}: ft_sensor.link {sensor.link!r} is not a moving link of "
+                    f"{spec.urdf.name} (links: {sorted(links)})"
+                )
+            arm.ft_link = links[sensor.link]
+            arm.tool = Tool.create(sensor.tool_mass, sensor.tool_com, sensor.tool_inertia)
+            arm.tool_motion = MotionDifference(arm.tool)
+        return arm
 
     def _make_bullet_wall(self, wall: ObstacleSpec) -> int:
         client = self._client
@@ -395,6 +411,66 @@ class MultibodyPlant:
         return Measurement(
             arms, obj[0:3].copy(), rotation, obj[7:13].copy(), self._last_contact.copy()
         )
+
+    def ft_readings(self, m: Measurement) -> list[np.ndarray | None]:
+        """What each arm's wrist F/T sensor measures (None for an arm without ``ft_sensor``):
+        the wrench the tool applies on the flange, referred to the sensor frame's origin and
+        in its axes [N, N m] (:func:`mic_controller.core.ft_sensor.sensor_reading`), with the
+        end-effector applying ``m``'s wrench on the object at its tool point, the tool's weight
+        and its inertial wrench included; no bias and no noise (:class:`SensorNoise` adds
+        them). The sensor's pose, twist and the tool point from forward kinematics at the
+        measured joint state; the tool's motion: that twist differenced backwards over the
+        control period (the mean acceleration of the last period). Call once a period, after
+        :meth:`measure`.
+
+        The tool is a load the sensor sees, not a body of the simulation: the arms' dynamics
+        are their URDFs' (give the tool's mass to the URDF's last link too, if it should load
+        the arm: the controller's model then knows it as well)."""
+        readings: list[np.ndarray | None] = []
+        gravity = self.scenario.physics.gravity
+        for arm, measured in zip(self._arms, m.arms, strict=True):
+            sensor = arm.spec.ft_sensor
+            if sensor is None or arm.tool is None or arm.tool_motion is None:
+                readings.append(None)
+                continue
+            origin, rotation, twist = self._frame_now(
+                arm, arm.ft_link, sensor.position, sensor.rotation
+            )
+            ee_point = self._frame_now(
+                arm, arm.ee_link, arm.spec.ee_offset_position, arm.spec.ee_offset_rotation
+            )[0]
+            motion = arm.tool_motion(rotation, twist, self.time)
+            readings.append(
+                sensor_reading(
+                    rotation, origin, ee_point, measured.wrench_on_object, arm.tool, gravity, motion
+                )
+            )
+        return readings
+
+    def _frame_now(
+        self, arm: _Arm, link: int, offset_position: np.ndarray, offset_rotation: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose and twist of a frame at an offset from ``link``, world, at the joint state as it
+        is now: forward kinematics recomputed (PyBullet's cached link state is that of the
+        start of the last physics step, a step behind the measured q)."""
+        state = pb.getLinkState(
+            arm.body,
+            link,
+            computeLinkVelocity=1,
+            computeForwardKinematics=1,
+            physicsClientId=self._client,
+        )
+        row = np.array(state[4] + state[5] + state[0] + state[6] + state[7], np.float64)
+        position, rotation, twist = np.empty(3), np.empty((3, 3)), np.empty(6)
+        plant_kernel.tool_frame(
+            row,
+            np.ascontiguousarray(offset_position, dtype=np.float64),
+            np.ascontiguousarray(offset_rotation, dtype=np.float64),
+            position,
+            rotation,
+            twist,
+        )
+        return position, rotation, twist
 
     def hold_efforts(self, mode: str, damping: float) -> list[np.ndarray]:
         """The watchdog's hold: ``damping`` (tau = -d q') or ``gravity`` (tau = g(q) plus each

@@ -1,18 +1,18 @@
 """mic_analyze: offline analysis of recorded MCAP runs (no ROS needs to run).
 
-    mic_analyze RUN [RUN ...] [--json] [--markdown FILE] [--plot DIR]
+    mic_analyze RUN.mcap [RUN.mcap ...] [--json] [--markdown FILE] [--plot DIR]
                 [--window A B] [--scenario NAME] [--contact-threshold N]
 
-A RUN is an MCAP file or a rosbag2 bag folder, as ``ros2 bag info`` takes it: the MCAP files
-its ``metadata.yaml`` lists (a folder without one: its only ``.mcap`` file), written by
-mic_record or by another rosbag2 writer. Prints a Markdown table with the runs side by side
-(or, with ``--json``, one JSON object for one run and a list for several: for 1-DOF runs the
-keys of the case study's ``--json``), writes PNGs with ``--plot``. A truncated run (killed
-recorder) is analysed with a warning saying how much was recovered. A bad argument, a file
-that is not MCAP or is corrupt before its first message, a folder that is no MCAP bag, or a
-``--markdown`` / ``--plot`` that cannot be written gets a one-line error; the exit status is
-then 2 (the other runs are still reported). SIGINT (Ctrl-C) stops it with status 130.
-(Statuses: :mod:`mic_controller.exit_codes`.)
+A RUN.mcap is an MCAP file or a rosbag2 bag folder, as ``ros2 bag info`` takes it: the
+MCAP files its ``metadata.yaml`` lists (a folder without one: its only ``.mcap`` file),
+written by mic_record or by another rosbag2 writer. Prints a Markdown table with the runs
+side by side (or, with ``--json``, one JSON object for one run and a list for several: for
+1-DOF runs the keys of the case study's ``--json``), writes PNGs with ``--plot``. A
+truncated run (killed recorder) is analysed with a warning saying how much was recovered.
+A bad argument, a file that is not MCAP or is corrupt before its first message, a folder
+that is no MCAP bag, or a ``--markdown`` / ``--plot`` that cannot be written gets a one-line
+error; the exit status is then 2 (the other runs are still reported). SIGINT (Ctrl-C) stops
+it with status 130. (Statuses: :mod:`mic_controller.exit_codes`.)
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def parser() -> argparse.ArgumentParser:
         "runs",
         nargs="+",
         type=Path,
-        metavar="RUN",
+        metavar="RUN.mcap",
         help="recorded runs: MCAP files or rosbag2 bag folders (of MCAP files)",
     )
     p.add_argument("--json", action="store_true", help="print JSON instead of the Markdown table")

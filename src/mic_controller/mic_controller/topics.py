@@ -10,7 +10,7 @@ this docstring is what goes on the wire. Units SI; vectors in the world frame
 |--------------------------------------|-------------------------------|----------|
 | /clock                               | rosgraph_msgs/Clock           | sim time, one message per control tick (every ``clock_period_ticks``), the tick's sensor stamp; mic_node's lockstep ticks go by the sensor stamps, not by /clock |
 | /joint_states                        | sensor_msgs/JointState        | all arms, names "<arm>_<joint>" (arm order, each arm in its scenario joint order; mic_node accepts any order and extra joints); position [rad or m] and velocity [rad/s or m/s] at the sample instant; effort [N m or N] = what the actuator applied during the last physics step before the sample: the *previous* tick's command after the bridge's clipping to the effort limits, plus the arm's gravity torque for ``robot_compensates_gravity`` arms, through the actuator filter (0 at tick 0). Not the command answering this tick; mic_node does not read it. header.stamp = sim time of the sample |
-| /<arm>/ft_sensor/wrench              | geometry_msgs/WrenchStamped   | the wrench the end-effector applies ON the object (minus the one the object applies on the arm), force at the object's grasp point p + R r_g (not at the tool point), moment a pure couple, expressed in header.frame_id ("world") [N, N m]; value at the sample instant (compliant grasps: the spring-damper evaluated at the sampled state; rigid: the constraint force of the last physics step, see docs/bridge_contract.md); sensor noise and bias added. "" is accepted as "world", any other frame_id is refused |
+| /<arm>/ft_sensor/wrench              | geometry_msgs/WrenchStamped   | the wrench the end-effector applies ON the object (minus the one the object applies on the arm), force at the object's grasp point p + R r_g (not at the tool point), moment a pure couple, expressed in header.frame_id ("world") [N, N m]; value at the sample instant (compliant grasps: the spring-damper evaluated at the sampled state; rigid: the constraint force of the last physics step, see docs/bridge_contract.md); sensor noise and bias added. "" is accepted as "world", any other frame_id is refused. An arm with a wrist sensor (scenario ``arms[].ft_sensor``) publishes instead what that sensor measures, in its own frame (below) |
 | /object/odom                         | nav_msgs/Odometry             | pose of the object's centre of mass in header.frame_id ("world"), quaternion (x, y, z, w) with w >= 0; twist in child_frame_id ("object", body frame) as ROS specifies: R^T v of the centre of mass and R^T w; at the sample instant |
 | /sim/contact_wrench                  | geometry_msgs/WrenchStamped   | ground truth: the obstacle's contact wrench ON the object, moment about its centre of mass, world frame [N, N m]. On the dual-arm plant the MEAN over the period's physics steps that led to the sample (each step's wrench as it was applied), not its value at the sample instant; on the 1-DOF chain plant its value at the sample instant. No noise. An input of mic_node only with ``estimator: exact`` (dual_arm_box's), and then required: a tick waits for it |
 | /sim/status                          | mic_msgs/SimStatus            | bridge health: watchdog, command counts, real-time jitter |
@@ -19,6 +19,29 @@ this docstring is what goes on the wire. Units SI; vectors in the world frame
 | /mic/effort_command                  | mic_msgs/EffortCommand        | the same efforts for all arms, stamped with the /joint_states stamp they answer (lockstep) |
 | /mic/state                           | mic_msgs/MicState             | controller diagnostics per tick |
 | /mic/object_reference                | mic_msgs/ObjectReference      | replaces the scenario's object trajectory live |
+
+**A wrist force/torque sensor in its own frame** (``arms[].ft_sensor``, config/scenarios/README.md):
+/<arm>/ft_sensor/wrench then carries header.frame_id = the sensor frame's name
+(``ft_sensor.name``), and the wrench that the **tool side applies on the flange side** (the
+tool: everything between the sensor and the grasp), referred to the sensor frame's origin o
+and expressed in the sensor frame S [N, N m], as a real wrist sensor reports it. With R_S
+(world from S), the wrench (f, n) the end-effector applies on the object (the contract
+above; its reaction acts on the tool at the end-effector point e), the tool's mass m, centre
+of mass c (from o, in S), inertia I_c (about c, in S), g, and the tool's motion (a_c of its
+centre of mass, w, al; world):
+
+    R_S f_S = m (g - a_c) - f
+    R_S n_S = r_c x m (g - a_c) - (I al + w x I w) - ((e - o) x f + n)
+    r_c = R_S c,  I = R_S I_c R_S^T
+
+plus the sensor's constant bias ``ft_sensor.bias`` and ``sensors``' wrench noise (both in S).
+So a tool hanging free reads its weight, m R_S^T g. sim_node takes the tool's motion from the
+sensor link's state, differenced over the control period; the tool is a load the sensor sees,
+not a body of the simulation. mic_node refuses any other frame_id on that topic (naming it,
+once per cause) and maps the reading back to (f, n) at e through its own model: the sensor
+frame added to the arm's Pinocchio model under its name, forward kinematics at the tick's
+measured q (no tf2); the bias subtracted, the tool's gravity removed, its inertial wrench too
+with ``ft_sensor.remove_inertia`` (``mic_controller.core.ft_sensor``).
 
 A tick, as sim_node keeps it (``mic_sim_bridge.rules.loops``, ``sim_node.py``):
 
@@ -70,6 +93,7 @@ MIC_STATE = "/mic/state"
 OBJECT_REFERENCE = "/mic/object_reference"
 
 WORLD_FRAME = "world"  # frame_id of the wrenches and of the odometry's pose ("" accepted too)
+# (a wrist sensor's wrench: frame_id = its ft_sensor.name, the sensor frame)
 OBJECT_FRAME = "object"  # child_frame_id of /object/odom: the twist is in the body frame
 
 

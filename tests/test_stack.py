@@ -190,11 +190,13 @@ def test_arms_that_compensate_their_own_gravity_close_the_same_loop(
 ) -> None:
     """Both arms flagged robot_compensates_gravity: mic_node leaves their gravity out of
     what it sends and the bridge adds PyBullet's (as Franka's FCI would). The closed loop is
-    the one without the flag, to the rounding of the two gravity models."""
+    the one without the flag, to the rounding of the two gravity models. (With the sensor
+    noise on, that rounding moves the box by ~2e-9 m and its mean contact force by ~6e-5 N,
+    2e-6 of it.)"""
     flags = [f"--set=arms.{arm}.robot_compensates_gravity=true" for arm in ("left", "right")]
     own = mic_run(procs, tmp_path, "dual_arm_box", "mic", *flags)
     plain = dual_runs["mic"]
-    assert own["contact"]["fc_steady_n"] == pytest.approx(plain["contact"]["fc_steady_n"], rel=1e-6)
+    assert own["contact"]["fc_steady_n"] == pytest.approx(plain["contact"]["fc_steady_n"], rel=1e-5)
     assert own["tracking"]["object_position_error_final_m"] == pytest.approx(
         plain["tracking"]["object_position_error_final_m"], abs=1e-6
     )
@@ -241,6 +243,43 @@ def test_with_lightly_damped_compliant_grasps_mic_stays_stable_and_oic_does_not(
     assert oic["tracking"]["object_orientation_error_rms_rad"] > 0.1  # the box tumbles
     assert mic["tracking"]["object_orientation_error_rms_rad"] < 0.01
     assert oic["saturation"]["fraction"] > 0.3
+
+
+# Wrist sensors in their own frames on both arms: offset and turned on link 7 (left) or
+# behind it (right), a tool of known mass below each, a bias each (issue #25 item 2).
+FT_SENSORS = (
+    "arms.left.ft_sensor={name: left_ft, position: [0.01, -0.02, -0.06], rpy: [0.3, -0.2, 0.5],"
+    " tool: {mass: 0.8, com: [0.005, 0.01, 0.03], inertia: [0.002, 0.003, 0.001]},"
+    " bias: {force: [1.5, -0.7, 2.0], torque: [0.05, -0.02, 0.03]}, remove_inertia: true}",
+    "arms.right.ft_sensor={name: right_ft, position: [0.0, 0.0, -0.04],"
+    " tool: {mass: 1.2, com: [0.0, 0.02, 0.02]}, bias: {force: [-1.0, 0.5, 0.0]},"
+    " remove_inertia: true}",
+)
+
+
+def test_wrist_sensors_in_their_own_frames_close_the_loop_of_the_world_frame_contract(
+    procs: Processes, tmp_path: Path
+) -> None:
+    """dual_arm_box with the momentum observer (which reads the wrist wrenches; the scenario's
+    exact estimator does not), sensor noise off (noise drawn in the sensor frame is another
+    draw in the world's): sim_node publishes each wrist wrench in its sensor frame, the tool's
+    weight and inertia and the bias in it; mic_node maps it back through its own model. The
+    closed loop is the world-frame contract's to the rounding of PyBullet's and Pinocchio's
+    kinematics and of the two differences of the sensor's twist: the steady contact force
+    to 4e-7 N and the final error to 3e-9 m when written; the impact peak, where the
+    differences lag, to 0.8 N (31.18 N against 30.40 N)."""
+    quiet = ["--set", "controller.estimator=observer", "--set", "sensors=null"]
+    plain = mic_run(procs, tmp_path / "plain", "dual_arm_box", "mic", *quiet)
+    sets = [f"--set={s}" for s in FT_SENSORS]
+    ft = mic_run(procs, tmp_path / "ft", "dual_arm_box", "mic", *quiet, *sets)
+    assert ft["contact"]["fc_steady_n"] == pytest.approx(plain["contact"]["fc_steady_n"], abs=1e-3)
+    assert ft["contact"]["fc_peak_n"] == pytest.approx(plain["contact"]["fc_peak_n"], abs=1.5)
+    assert ft["contact"]["fc_pp_n"] < 0.01
+    assert ft["tracking"]["object_position_error_final_m"] == pytest.approx(
+        plain["tracking"]["object_position_error_final_m"], abs=1e-6
+    )
+    assert ft["saturation"]["ticks_saturated"] == plain["saturation"]["ticks_saturated"] == 0
+    assert ft["timing"]["missed_ticks"] == 0
 
 
 def test_mic_run_stops_everything_on_sigint_and_keeps_the_recording(

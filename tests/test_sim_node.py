@@ -490,10 +490,8 @@ def test_sim_node_describes_each_parameter_as_its_spec_says(
 def test_an_unknown_scenario_name_is_refused(procs: Processes) -> None:
     sim = start_sim(procs, "no_such_scenario")
     assert sim.wait(timeout=30) == 2
-    assert (
-        "unknown scenario 'no_such_scenario' (known: dual_arm_box, dual_arm_box_stiff, paper_1dof"
-        in sim.stderr()
-    )
+    known = ", ".join(sorted(p.stem for p in (REPO / "config/scenarios").glob("*.yaml")))
+    assert f"unknown scenario 'no_such_scenario' (known: {known}" in sim.stderr()
 
 
 def test_sim_node_stops_cleanly_on_sigint(procs: Processes, probe: TopicProbe) -> None:

@@ -27,7 +27,12 @@ from mic_controller.scenario import (
     write_effective,
 )
 
-SCENARIOS = ("paper_1dof", "dual_arm_box", "dual_arm_box_stiff")
+# Every shipped scenario.
+SCENARIOS = tuple(
+    sorted(
+        p.stem for p in (Path(__file__).resolve().parents[2] / "config/scenarios").glob("*.yaml")
+    )
+)
 
 
 def assert_same(a: Any, b: Any, where: str = "scenario") -> None:
@@ -94,7 +99,11 @@ def test_the_effective_files_are_what_each_node_sees(tmp_path: Path) -> None:
     assert (controller.object.mass, world.object.mass) == (2.0, 2.6)
     assert (controller.controller.estimator, world.controller.estimator) == ("fd1", "fd1")
     assert (controller.grasps[0].damping[0], world.grasps[0].damping[0]) == (10.0, 1.0)
-    assert (controller.sensors.wrench_force_noise, world.sensors.wrench_force_noise) == (0.0, 0.2)
+    file_noise = load_scenario("dual_arm_box").sensors.wrench_force_noise
+    assert (controller.sensors.wrench_force_noise, world.sensors.wrench_force_noise) == (
+        file_noise,
+        0.2,
+    )
     # An effective file is a scenario file: its own views are itself.
     assert_same(load_views(files.world).world, world)
     header = files.world.read_text().splitlines()[:4]

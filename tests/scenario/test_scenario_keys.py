@@ -16,7 +16,12 @@ import pytest
 
 from mic_controller.scenario import ScenarioError, find_scenario, parse_scenario, read_yaml
 
-SCENARIOS = ("paper_1dof", "dual_arm_box", "dual_arm_box_stiff")
+# Every shipped scenario.
+SCENARIOS = tuple(
+    sorted(
+        p.stem for p in (Path(__file__).resolve().parents[2] / "config/scenarios").glob("*.yaml")
+    )
+)
 
 
 def leaves(data: Any, path: str = "") -> Iterator[tuple[str, list[str | int]]]:

@@ -123,7 +123,7 @@ def test_the_simulators_own_sections_are_the_worlds_alone(tmp_path: Path) -> Non
         del data["obstacle"]
 
     world = {
-        "sensors": {"wrench_force_noise": 0.5},  # the file's sensors: only a seed
+        "sensors": {"wrench_force_noise": 0.7},  # over the file's noise level
         "actuator": {"type": "butterworth2", "cutoff_rad_s": 60.0},  # not in the file
         "watchdog": {"hold": "damping"},
         "obstacle": {"position": [0.0, 0.25, 0.55], "normal": [0, -1, 0], "stiffness": 1.0e4},
@@ -132,7 +132,8 @@ def test_the_simulators_own_sections_are_the_worlds_alone(tmp_path: Path) -> Non
     }
     views = load_views(variant(tmp_path, world, no_obstacle))
     c, w = views.controller, views.world
-    assert (c.sensors.wrench_force_noise, w.sensors.wrench_force_noise) == (0.0, 0.5)
+    file_noise = load_scenario("dual_arm_box").sensors.wrench_force_noise
+    assert (c.sensors.wrench_force_noise, w.sensors.wrench_force_noise) == (file_noise, 0.7)
     assert (c.sensors.seed, w.sensors.seed) == (7, 7)
     assert (c.actuator.kind, w.actuator.kind, w.actuator.cutoff_rad_s) == (
         "none",

@@ -6,9 +6,11 @@ mic_record or by another rosbag2 writer. The messages come in batches of at most
 ``batch_size``, grouped by channel (log times as a numpy column, the CDR bytes as a list),
 which the analysis decodes into columns (:mod:`mic_controller.wire.cdr`).
 
-What the ``mcap`` package does here: parse the records (``mcap.records``), decompress and
-CRC-check the chunks (``mcap.stream_reader.get_chunk_data_stream``), and read a complete
-file's header and summary (``SeekingReader``: schemas, channels, statistics, metadata).
+What the ``mcap`` package does here: read the header (``SeekingReader``), parse the records
+(``mcap.records``), decompress and CRC-check the chunks
+(``mcap.stream_reader.get_chunk_data_stream``). Its summary reader is not used: the data
+section holds every schema, channel and metadata record too, and ``get_summary`` parses
+every chunk index (a quarter of a second on a 60 s run) that a scan in file order never needs.
 
 What is our own, because no library does it:
 
@@ -85,7 +87,6 @@ class ReadReport:
     stop_reason: str = ""
     first_log_time: int | None = None
     last_log_time: int | None = None
-    summary_messages: int | None = None  # from the Statistics records, when every file has one
     per_channel: dict[int, int] = field(default_factory=dict)
 
     @property
@@ -167,7 +168,6 @@ class McapRun:
         self.profile = ""
         self._schema_ids: dict[tuple[str, str, bytes], int] = {}
         self._channel_ids: dict[tuple[str, str, int], int] = {}
-        self._summary_messages: list[int] = []  # per file with a Statistics record
         self._files = [self._open(p) for p in run_files(self.path)]
         self.report = ReadReport(self.path, sum(f.size for f in self._files))
 
@@ -182,7 +182,7 @@ class McapRun:
 
     # --- opening -----------------------------------------------------------------------
     def _open(self, path: Path) -> _File:
-        """Check the header; read a complete file's summary (mcap's SeekingReader)."""
+        """Check the magic and the header (its profile read by mcap's SeekingReader)."""
         try:
             f = path.open("rb")
         except OSError as exc:
@@ -197,10 +197,7 @@ class McapRun:
                 raise McapError(f"{path}: corrupt MCAP file (no valid Header record)")
             file = _File(path, size, len(MAGIC) + _HEAD.size + length, self._has_footer(f, size))
             f.seek(0)
-            reader = SeekingReader(f)
-            self.profile = self.profile or reader.get_header().profile
-            if file.has_footer:
-                self._read_summary(reader, file)
+            self.profile = self.profile or SeekingReader(f).get_header().profile
         return file
 
     @staticmethod
@@ -211,24 +208,6 @@ class McapRun:
         tail = f.read(_FOOTER_LENGTH)
         op, length = _HEAD.unpack_from(tail)
         return bool(op == Opcode.FOOTER and length == 20 and tail.endswith(MAGIC))
-
-    def _read_summary(self, reader: SeekingReader, file: _File) -> None:
-        """Schemas, channels, statistics and metadata from the summary, when it reads."""
-        try:
-            summary = reader.get_summary()
-            if summary is None:
-                return
-            for schema in summary.schemas.values():
-                self._schema(file, schema)
-            for channel in summary.channels.values():
-                self._channel(file, channel)
-            if summary.statistics is not None:
-                self._summary_messages.append(summary.statistics.message_count)
-            if summary.metadata_indexes:
-                for record in reader.iter_metadata():
-                    self.metadata[record.name] = dict(record.metadata)
-        except _DAMAGED:
-            file.has_footer = False
 
     # --- ids over the run --------------------------------------------------------------
     def _schema(self, file: _File, schema: Schema) -> None:
@@ -261,9 +240,7 @@ class McapRun:
                 reasons.append(f"{file.path.name}: {reason}" if len(self._files) > 1 else reason)
         report.complete = complete
         report.stop_reason = "; ".join(reasons)
-        if len(self._summary_messages) == len(self._files):
-            report.summary_messages = sum(self._summary_messages)
-        if report.messages == 0 and not (report.complete and report.summary_messages == 0):
+        if report.messages == 0 and not (report.complete and not report.corrupt_chunks):
             why = report.stop_reason or "no messages"
             raise McapError(f"{self.path}: corrupt or truncated before its first message ({why})")
 

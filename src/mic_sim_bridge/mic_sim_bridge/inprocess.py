@@ -1,5 +1,8 @@
 """A scenario closed in one process, without ROS: the same plant and the same controller code
-as sim_node + mic_node, stepped in a plain loop.
+as sim_node + mic_node, stepped in a plain loop. The controller sees what sim_node publishes:
+each tick's true measurement with the world scenario's ``sensors:`` noise added
+(:class:`~mic_sim_bridge.sensors.SensorNoise`, seeded, drawn once per tick in tick order, as
+sim_node draws it); without noise keys the measurement is passed on untouched.
 
 It is the floor the closed-loop benchmarks compare the three-process DDS loop with, and a
 quick way to try a scenario variant:
@@ -20,17 +23,22 @@ from mic_controller import factory
 from mic_controller.core.laws import ArmState, ControllerInput, ObjectState
 from mic_controller.scenario import Scenario, load_views
 from mic_sim_bridge.plants import make_plant
+from mic_sim_bridge.sensors import SensorNoise
 
 
 @dataclass
 class InProcessRun:
-    """Per tick: time [s], object position [m], contact wrench [N, N m], efforts, the object error."""
+    """Per tick: time [s], the true object position [m] and contact wrench [N, N m] (the
+    simulator's, without noise), the object and end-effector errors, the controller's contact
+    estimate F_c_hat [N, N m] and whether an effort saturated."""
 
     t: list[float] = field(default_factory=list)
     object_position: list[np.ndarray] = field(default_factory=list)
     contact: list[np.ndarray] = field(default_factory=list)
     object_error: list[np.ndarray] = field(default_factory=list)
     ee_error: list[np.ndarray] = field(default_factory=list)
+    contact_estimate: list[np.ndarray] = field(default_factory=list)
+    saturated: list[bool] = field(default_factory=list)
     wall_s: float = 0.0
     controller_s: float = 0.0
     plant_s: float = 0.0
@@ -38,7 +46,15 @@ class InProcessRun:
     def arrays(self) -> dict[str, np.ndarray]:
         return {
             k: np.asarray(getattr(self, k))
-            for k in ("t", "object_position", "contact", "object_error", "ee_error")
+            for k in (
+                "t",
+                "object_position",
+                "contact",
+                "object_error",
+                "ee_error",
+                "contact_estimate",
+                "saturated",
+            )
         }
 
 
@@ -50,8 +66,10 @@ def run(
     world: Scenario | None = None,
 ) -> InProcessRun:
     """Close the loop for ``duration`` [s] of sim time (default: the scenario's): the
-    controller of ``scenario`` on the plant of ``world`` (default: the same scenario)."""
+    controller of ``scenario`` on the plant of ``world`` (default: the same scenario), with
+    the sensor noise of ``world``'s ``sensors:`` on every measurement the controller sees."""
     plant = make_plant(world or scenario)
+    noise = SensorNoise((world or scenario).sensors)
     controller = factory.controller(scenario, law, estimator)
     trajectory = factory.trajectory(scenario.trajectory)
     dt = scenario.physics.control_period_s
@@ -60,7 +78,8 @@ def run(
     start = time.perf_counter()
     for k in range(ticks):
         t = k * dt
-        m = plant.measure()
+        true = plant.measure()
+        m = noise.apply(true)  # the very object when there is no noise
         c0 = time.perf_counter()
         inp = ControllerInput(
             t,
@@ -75,10 +94,12 @@ def run(
         out.plant_s += time.perf_counter() - c1
         out.controller_s += c1 - c0
         out.t.append(t)
-        out.object_position.append(m.object_position)
-        out.contact.append(m.contact_wrench)
+        out.object_position.append(true.object_position)
+        out.contact.append(true.contact_wrench)
         out.object_error.append(result.diagnostics.object_error)
         out.ee_error.append(result.diagnostics.ee_error)
+        out.contact_estimate.append(result.diagnostics.contact_wrench_estimated)
+        out.saturated.append(result.any_saturated)
     out.wall_s = time.perf_counter() - start
     plant.close()
     return out

@@ -2,7 +2,9 @@
 # compliant, lightly damped 6-DOF spring-dampers (the wrist / RCC / force-sensor flexibility),
 # sideways into a wall, then hold the contact. The paper's prediction for a lightly damped
 # flexible object: MIC stays stable, OIC does not (dual_arm_box_stiff: both stable). initial_q puts each end-effector exactly on its grasp
-# (checked by the simulator at start).
+# (checked by the simulator at start). The sensors are noisy (issue #26's middle level) and the
+# controller estimates the contact force with the momentum observer, as a robot must: no robot
+# has the simulator's exact contact wrench (docs/estimator_study.md).
 name: dual_arm_box
 description: "Two iiwa carry a 2 kg box through compliant grasps into a wall"
 duration_s: 6.0
@@ -62,8 +64,15 @@ obstacle:
   stiffness: 20000.0             # [N/m]
   damping: 200.0               # [N s/m]
 
-sensors:
+sensors:                       # issue #26's middle noise level (standard deviations)
   seed: 7
+  joint_position_noise: 1.0e-4     # [rad]
+  joint_velocity_noise: 1.0e-3     # [rad/s]
+  wrench_force_noise: 0.5          # [N]
+  wrench_torque_noise: 0.05        # [N m]
+  object_position_noise: 1.0e-4    # [m]
+  object_orientation_noise: 1.0e-4 # [rad]
+  object_velocity_noise: 1.0e-3    # [m/s]
 
 trajectory:                    # hold 0.5 s, then 3 s minimum-jerk 0.25 m sideways (past the wall face)
   type: minimum_jerk
@@ -78,7 +87,7 @@ controller:
     m_des: [4.0, 4.0, 4.0, 0.05, 0.05, 0.05]
     k_d: [80.0, 80.0, 80.0, 1.0, 1.0, 1.0]
     k_p: [300.0, 300.0, 300.0, 5.0, 5.0, 5.0]
-  estimator: exact
+  estimator: observer           # a momentum observer: what a robot can run (docs/estimator_study.md)
   squeeze_pairs: [[0, 1]]
   squeeze_forces: [10.0]       # [N] internal squeeze between the two grasps
 

@@ -1,6 +1,7 @@
 # dual_arm_box with stiff (20 kN/m), well-damped grasps: as the paper finds for a well-damped
 # object, MIC and OIC are then both stable and behave almost alike. initial_q puts each end-effector exactly on its grasp
-# (checked by the simulator at start).
+# (checked by the simulator at start). Noisy sensors and the momentum observer, as in
+# dual_arm_box (docs/estimator_study.md).
 name: dual_arm_box_stiff
 description: "dual_arm_box with stiff, well-damped grasps: MIC and OIC both stable"
 duration_s: 6.0
@@ -60,8 +61,15 @@ obstacle:
   stiffness: 20000.0             # [N/m]
   damping: 200.0               # [N s/m]
 
-sensors:
+sensors:                       # issue #26's middle noise level (standard deviations)
   seed: 7
+  joint_position_noise: 1.0e-4     # [rad]
+  joint_velocity_noise: 1.0e-3     # [rad/s]
+  wrench_force_noise: 0.5          # [N]
+  wrench_torque_noise: 0.05        # [N m]
+  object_position_noise: 1.0e-4    # [m]
+  object_orientation_noise: 1.0e-4 # [rad]
+  object_velocity_noise: 1.0e-3    # [m/s]
 
 trajectory:                    # hold 0.5 s, then 3 s minimum-jerk 0.25 m sideways (past the wall face)
   type: minimum_jerk
@@ -76,7 +84,7 @@ controller:
     m_des: [4.0, 4.0, 4.0, 0.05, 0.05, 0.05]
     k_d: [80.0, 80.0, 80.0, 1.0, 1.0, 1.0]
     k_p: [300.0, 300.0, 300.0, 5.0, 5.0, 5.0]
-  estimator: exact
+  estimator: observer           # a momentum observer: what a robot can run (docs/estimator_study.md)
   squeeze_pairs: [[0, 1]]
   squeeze_forces: [10.0]       # [N] internal squeeze between the two grasps
 

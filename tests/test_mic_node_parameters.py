@@ -70,3 +70,36 @@ def test_an_integer_for_a_double_is_taken_as_one(rclpy_context: Context) -> None
         assert node.get_parameter("object_k_p").value == [100.0, 100.0, 100.0, 1.0, 1.0, 1.0]
     finally:
         node.destroy_node()
+
+
+def test_an_estimator_the_study_does_not_show_bounded_stops_mic_node_saying_why(
+    rclpy_context: Context,
+) -> None:
+    """dual_arm_box with fd2 (no filter, 1 kHz): refused at start with one line naming the
+    parameter, the reason and the study (mic_controller.rules.estimator_policy)."""
+    overrides = [Parameter("scenario", value="dual_arm_box"), Parameter("estimator", value="fd2")]
+    with pytest.raises(StartupError) as error:
+        MicNode(context=rclpy_context, parameter_overrides=overrides)
+    message = str(error.value)
+    assert message.startswith(
+        "mic_node: parameter 'estimator': fd2 without a filter at 1000 Hz is not shown bounded"
+    ), message
+    assert "docs/estimator_study.md" in message and "allow_unbounded_estimator" in message
+    assert "\n" not in message
+
+
+def test_allow_unbounded_estimator_lets_it_run_with_the_warning(rclpy_context: Context) -> None:
+    node = MicNode(
+        context=rclpy_context,
+        parameter_overrides=[
+            Parameter("scenario", value="dual_arm_box"),
+            Parameter("estimator", value="fd2"),
+            Parameter("allow_unbounded_estimator", value=True),
+        ],
+    )
+    try:
+        assert node.config.estimator == "fd2"
+        warning = node.config.estimator_warning
+        assert warning is not None and "docs/estimator_study.md" in warning
+    finally:
+        node.destroy_node()

@@ -45,6 +45,13 @@ def parser() -> argparse.ArgumentParser:
     add("--scenario", required=True, help="scenario name (config/scenarios) or YAML file")
     add("--law", choices=LAWS, default=None, help="control law (default: the scenario's)")
     add("--estimator", choices=ESTIMATORS, default=None, help="contact-force estimator")
+    add(
+        "--allow-unbounded-estimator",
+        action="store_true",
+        help="let mic_node run an estimator configuration that docs/estimator_study.md does "
+        "not show bounded under sensor noise (mic_node's allow_unbounded_estimator; refused "
+        "at start otherwise): for comparisons",
+    )
     add("--duration", type=float, help="sim time to run [s] (default: the scenario's)")
     add("--out", type=Path, default=Path("runs"), help="directory for the run (default: runs/)")
     add("--name", default=None, help="run name (default: <scenario>_<law>)")

@@ -58,6 +58,7 @@ class Options:
     scenario: str
     law: str | None = None
     estimator: str | None = None
+    allow_unbounded_estimator: bool = False  # mic_node's parameter of the name
     duration: float | None = None
     out: Path = Path("runs")
     name: str | None = None
@@ -254,6 +255,8 @@ def plan_run(
     mic_params = {"scenario": str(effective.controller), "law": law, "use_sim_time": "true"}
     if options.estimator:
         mic_params["estimator"] = options.estimator
+    if options.allow_unbounded_estimator:
+        mic_params["allow_unbounded_estimator"] = "true"
     if options.controller_tick == "timer":
         mic_params["tick_source"] = "timer"
     # The bridge takes the stamped /mic/effort_command; the per-arm topics (the ros2_control

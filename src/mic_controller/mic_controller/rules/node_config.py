@@ -17,6 +17,7 @@ from mic_controller.core.impedance import ImpedanceGains
 from mic_controller.core.laws import CooperativeController
 from mic_controller.core.trajectory import Trajectory
 from mic_controller.parameters import Param, ParameterError, ParamSpec
+from mic_controller.rules import estimator_policy
 from mic_controller.rules.envelope import EnvelopeConfig
 from mic_controller.rules.tick_cycle import CycleConfig
 from mic_controller.scenario import ESTIMATORS, LAWS, OBJECT_STATES, Scenario
@@ -69,6 +70,13 @@ SPEC = ParamSpec(
             "estimator observer: its bandwidth K_O [1/s] (at most the control rate); default: "
             "the scenario's controller.observer_gain",
             minimum=0.0,
+        ),
+        Param(
+            "allow_unbounded_estimator",
+            "bool",
+            False,
+            "run an estimator configuration that docs/estimator_study.md does not show bounded "
+            "under sensor noise (refused at start otherwise); for comparisons, logged",
         ),
         Param(
             "object_state",
@@ -208,7 +216,33 @@ def overridden(scenario: Scenario, values: dict[str, Any]) -> list[str]:
         given, own = values[name], defaults[name]
         if (list(given) if isinstance(given, tuple) else given) != own:
             lines.append(f"parameter {name} = {given!r} overrides the scenario's {key} = {own!r}")
-    return lines
+    warning = estimator_warning(scenario, values)
+    return lines + ([warning] if warning else [])
+
+
+def estimator_config(scenario: Scenario, values: dict[str, Any]) -> estimator_policy.Config:
+    """The estimator configuration of ``values`` for :mod:`.estimator_policy`: its rate is
+    the rate the estimator gets samples at (the sensors', or a slower timer's)."""
+    rate = scenario.physics.control_rate_hz
+    if values["tick_source"] == "timer":
+        rate = min(rate, values["control_rate_hz"])
+    filter_hz = values["estimator_filter_hz"]
+    return estimator_policy.Config(
+        values["estimator"],
+        float(filter_hz) if filter_hz > 0.0 else None,
+        rate,
+        float(values["observer_gain"]),
+    )
+
+
+def estimator_warning(scenario: Scenario, values: dict[str, Any]) -> str | None:
+    """The warning for an estimator configuration the study does not show bounded that
+    ``allow_unbounded_estimator`` lets run; None when there is none to give."""
+    config = estimator_config(scenario, values)
+    decision = estimator_policy.decide(config)
+    if decision.allowed or not values["allow_unbounded_estimator"]:
+        return None
+    return estimator_policy.allowance(config, decision)
 
 
 def gains(prefix: str, values: dict[str, Any]) -> ImpedanceGains:
@@ -251,6 +285,7 @@ class NodeConfig:
     sensor_input: str
     arm_joints: tuple[tuple[str, ...], ...]  # each arm's /joint_states names, command order
     cycle: CycleConfig
+    estimator_warning: str | None = None  # an unbounded estimator allowed: what to log
 
     @property
     def joints(self) -> list[str]:
@@ -290,6 +325,12 @@ def configure(
     )
     law, estimator = values["law"], values["estimator"]
     controller = factory.controller(scenario, law, estimator, object_gains, ee_gains)
+    try:  # after the controller: a configuration it cannot even build is named as such first
+        allowed = estimator_policy.check(
+            estimator_config(scenario, values), values["allow_unbounded_estimator"]
+        )
+    except ValueError as exc:
+        raise ParameterError(f"parameter 'estimator': {exc}") from None
     arm_joints = tuple(
         tuple(topics.joint_state_name(a.name, j) for j in a.joints) for a in scenario.arms
     )
@@ -319,5 +360,6 @@ def configure(
                 compensates_gravity=tuple(a.robot_compensates_gravity for a in scenario.arms),
             ),
         ),
+        estimator_warning=allowed,
     )
     return config, controller, factory.trajectory(scenario.trajectory)

@@ -164,7 +164,7 @@ def test_with_allow_unbounded_estimator_it_runs_and_the_node_logs_why() -> None:
     assert controller.estimator.mode == "fd2"
     assert config.estimator_warning is not None
     assert config.estimator_warning.startswith("allow_unbounded_estimator: running estimator fd2")
-    assert overridden(scenario, given)[-1] == config.estimator_warning
+    assert config.estimator_warning not in overridden(scenario, given)  # a warning of its own
     # An allowed configuration has nothing to warn of, with the flag or without.
     scenario, given = values("dual_arm_box", estimator="fd1", allow_unbounded_estimator=True)
     config, _, _ = configure(scenario, given)

@@ -34,6 +34,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from mic_controller import topics
+from mic_controller.factory import wrist_sensors
 from mic_controller.parameters import ParameterError
 from mic_controller.ros_runtime import (
     StartupError,
@@ -99,13 +100,18 @@ class MicNode(Node):
         self.config, self.controller = config, controller
         for line in overridden(scenario, values):
             self.get_logger().info(line)
+        if config.estimator_warning:
+            self.get_logger().warning(config.estimator_warning)
         self.arm_names = list(config.cycle.arm_names)
         self.all_joints = config.joints
         self.cycle = TickCycle(config.cycle, controller, trajectory, self, self.get_logger())
         self.latest = self.cycle.samples.latest
 
         self.inputs = inputs = Inputs(
-            self.cycle, self.all_joints, lambda data: deserialize_message(data, SimSensors)
+            self.cycle,
+            self.all_joints,
+            lambda data: deserialize_message(data, SimSensors),
+            wrist_sensors(scenario, controller),  # arms[].ft_sensor: wrenches in their frames
         )
         if config.sensor_input == "sim_sensors":
             self._subscribe_raw(

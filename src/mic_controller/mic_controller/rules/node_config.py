@@ -216,8 +216,7 @@ def overridden(scenario: Scenario, values: dict[str, Any]) -> list[str]:
         given, own = values[name], defaults[name]
         if (list(given) if isinstance(given, tuple) else given) != own:
             lines.append(f"parameter {name} = {given!r} overrides the scenario's {key} = {own!r}")
-    warning = estimator_warning(scenario, values)
-    return lines + ([warning] if warning else [])
+    return lines
 
 
 def estimator_config(scenario: Scenario, values: dict[str, Any]) -> estimator_policy.Config:

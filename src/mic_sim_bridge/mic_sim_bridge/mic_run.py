@@ -7,8 +7,8 @@ its own (what they run and where: :mod:`mic_sim_bridge.run_plan`; how they are s
 stopped: :mod:`mic_sim_bridge.supervisor`), shows progress in sim time, stops them cleanly
 when the scenario's duration has been simulated, and prints where the MCAP file is and the
 run's headline metrics (from ``mic_analyze``). A child that fails stops the others; its error
-is shown and mic_run exits 1 (2 when it refused its configuration). When it is mic_node, the simulator and the recorder are given
-time first to show its watchdog taking over (it holds the arms), which the recording keeps.
+is shown and mic_run exits 1 (2 when it refused its configuration). When it is mic_node, the
+simulator and the recorder are given time first to show its watchdog taking over.
 Ctrl-C (SIGINT) or SIGTERM stops everything cleanly, keeps the recording and exits 130. A bad
 option, scenario or ``--out`` is refused with one line and status 2, before anything starts.
 """
@@ -45,13 +45,8 @@ def parser() -> argparse.ArgumentParser:
     add("--scenario", required=True, help="scenario name (config/scenarios) or YAML file")
     add("--law", choices=LAWS, default=None, help="control law (default: the scenario's)")
     add("--estimator", choices=ESTIMATORS, default=None, help="contact-force estimator")
-    add(
-        "--allow-unbounded-estimator",
-        action="store_true",
-        help="let mic_node run an estimator configuration that docs/estimator_study.md does "
-        "not show bounded under sensor noise (mic_node's allow_unbounded_estimator; refused "
-        "at start otherwise): for comparisons",
-    )
+    unbounded = "run an estimator that docs/estimator_study.md does not show bounded under noise"
+    add("--allow-unbounded-estimator", action="store_true", help=unbounded)
     add("--duration", type=float, help="sim time to run [s] (default: the scenario's)")
     add("--out", type=Path, default=Path("runs"), help="directory for the run (default: runs/)")
     add("--name", default=None, help="run name (default: <scenario>_<law>)")
@@ -61,9 +56,8 @@ def parser() -> argparse.ArgumentParser:
         action="append",
         default=[],
         metavar="KEY=VALUE",
-        help="override a scenario key (repeatable; dotted, list items by name or index, the "
-        "value in YAML): world.object.mass=2.6 changes the simulated world only, "
-        "controller.estimator=fd1 the controller; see config/scenarios/README.md",
+        help="override a scenario key, repeatable (config/scenarios/README.md): "
+        "world.object.mass=2.6 changes the simulated world only",
     )
     add("--realtime", action="store_true", help="step on the wall clock instead of lockstep")
     add("--no-analyze", action="store_true", help="do not run mic_analyze at the end")
@@ -72,13 +66,11 @@ def parser() -> argparse.ArgumentParser:
         "--cpu-placement",
         choices=run_plan.PLACEMENTS,
         default="auto",
-        help="the CPUs each child may run on. controller-apart: mic_node on a core of its own, "
-        "sim_node and mic_record on another; simulator-apart: sim_node on a core of its own, "
-        "mic_node and mic_record on another; in both mic_record turns SCHED_BATCH once the "
-        "commands flow (waking, it never preempts the node it shares a core with). pair "
-        "(lockstep, --sim-wait sleep): sim_node and mic_node on one core, mic_record on the "
-        "others. none: the kernel places them (as with fewer than 2 CPUs). auto (default): "
-        "controller-apart in lockstep, simulator-apart in real time",
+        help="the CPUs of each child. controller-apart: mic_node on a core of its own, the "
+        "others on another; simulator-apart: sim_node alone; in both mic_record turns "
+        "SCHED_BATCH once the commands flow. pair (lockstep, --sim-wait sleep): the two nodes "
+        "on one core. none: the kernel places them. auto (default): controller-apart in "
+        "lockstep, simulator-apart in real time",
     )
     add(
         "--sim-wait",
@@ -101,28 +93,22 @@ def parser() -> argparse.ArgumentParser:
         choices=run_plan.EVENT_THREADS,
         default="batch",
         help="batch (default): once the commands flow, Fast DDS's event thread (dds.ev.*) of "
-        "sim_node and of mic_node turns SCHED_BATCH: a reliable writer wakes it at every "
-        "sample it sends, and it then waits for the node instead of preempting it mid-tick. "
-        "normal: left as started",
+        "both nodes turns SCHED_BATCH, so that it never preempts its node mid-tick. normal: "
+        "left as started",
     )
     add(
         "--clock-every",
         type=int,
-        default=None,
         metavar="N",
-        help="the bridge publishes /clock every N ticks (default: 10 in lockstep, where mic_node "
-        "ticks on the sensor stamps; 1, the only value allowed, in real time: its timer runs on "
-        "/clock)",
+        help="/clock every N ticks (default: 10 in lockstep; 1, the only value, in real time)",
     )
     add(
         "--separate-topics",
         choices=run_plan.SEPARATE_TOPICS,
         default="with-sensors",
-        help="lockstep: when the bridge sends the separate sensor topics and /clock (which the "
-        "recorder takes; mic_node reads /sim/sensors). with-sensors (default): right after "
-        "/sim/sensors, while mic_node computes; after-command: once the tick's command has "
-        "come (sim_node's separate_after_command; the recording's latency then comes from "
-        "/sim/status)",
+        help="lockstep: when the bridge sends the separate sensor topics and /clock (mic_node "
+        "reads /sim/sensors). with-sensors (default): right after /sim/sensors; "
+        "after-command: once the tick's command has come",
     )
     return p
 

@@ -141,6 +141,17 @@ def test_an_existing_metadata_file_is_kept_and_the_summary_says_so(tmp_path: Pat
     assert (tmp_path / "metadata.yaml").read_text() == "another bag's\n"
 
 
+def test_a_previous_recordings_metadata_file_gives_way_to_the_new_one(tmp_path: Path) -> None:
+    """As mic_run re-runs a scenario: the old .mcap is removed, its metadata.yaml stays."""
+    write_file(tmp_path / "run.mcap", 30)
+    (tmp_path / "run.mcap").unlink()
+    w = BagWriter(tmp_path / "run.mcap", catalog=CATALOG)
+    assert not (tmp_path / "metadata.yaml").exists()  # a SIGKILL now leaves no stale one
+    w.close()
+    with RosbagsReader(tmp_path) as bag:
+        assert bag.message_count == 0
+
+
 def test_a_file_cut_anywhere_keeps_every_chunk_written_before_the_cut(tmp_path: Path) -> None:
     path = tmp_path / "full.mcap"
     write_file(path, 2000, chunk_size=2048, write_bag_metadata_file=False)

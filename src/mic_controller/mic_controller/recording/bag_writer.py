@@ -8,6 +8,10 @@ concatenated ``ros2msg`` definition) and the channel metadata ``offered_qos_prof
 it adds the ``rosbag2`` metadata record and writes ``metadata.yaml`` beside the file, so that
 its folder opens as a bag (:mod:`.rosbag2_layout`).
 
+A ``metadata.yaml`` already beside the file is kept unless it describes a bag of this file
+alone (a previous recording of the same name, which is gone now that the file is new): that
+one is removed when the file is created, so that a killed recording never leaves another's.
+
 Crash safety: the file is created exclusively (an existing one is never overwritten); a chunk
 goes to the file when it holds ``chunk_size`` bytes, or at :meth:`BagWriter.flush`, which the
 owner calls every ``max_chunk_age_s`` (mic_record: an rclpy timer), even when no message
@@ -22,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from types import TracebackType
 
+import yaml
 from mcap.writer import CompressionType, Writer
 from rosbags.interfaces import Qos
 from rosbags.typesys import TypesysError
@@ -47,6 +52,15 @@ def check_compression(name: str) -> CompressionType:
     if kind is None:
         raise ValueError(f"unknown chunk compression {name!r}: expected one of none, zstd, lz4")
     return kind
+
+
+def _describes_only(metadata_file: Path, name: str) -> bool:
+    """True when ``metadata_file`` is rosbag2 bag metadata of the one storage file ``name``."""
+    try:
+        info = yaml.safe_load(metadata_file.read_text())["rosbag2_bagfile_information"]
+        return bool(info["relative_file_paths"] == [name])
+    except (OSError, yaml.YAMLError, KeyError, TypeError):
+        return False
 
 
 @dataclass
@@ -107,6 +121,9 @@ class BagWriter:
         self.catalog = catalog if catalog is not None else TypeCatalog()
         self._write_bag_metadata_file = write_bag_metadata_file
         self._file = open(self.path, "xb")  # noqa: SIM115 (closed in close())
+        beside = self.path.parent / BAG_METADATA_FILE
+        if write_bag_metadata_file and _describes_only(beside, self.path.name):
+            beside.unlink(missing_ok=True)  # the previous recording's of this name
         try:
             self._writer = Writer(self._file, chunk_size=chunk_size, compression=kind)
             self._writer.start(profile="ros2", library=library)

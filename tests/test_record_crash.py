@@ -73,6 +73,7 @@ def test_a_sigkilled_recorder_keeps_every_message_older_than_the_chunk_age_limit
                     ticks = recorded[cb.channel.topic]
                     ticks.update(tick_of(cb.channel.topic, data) for data in cb.data)
     assert run.report.truncated
+    clean_dead_shared_memory()  # again: a segment the publisher still held at the first call
     missing = {}
     for topic, ticks in recorded.items():
         wanted = range(0, due, STATUS_EVERY) if topic == "/sim/status" else range(due)

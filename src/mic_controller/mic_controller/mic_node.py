@@ -3,9 +3,8 @@
     ros2 run mic_controller mic_node --ros-args -p scenario:=paper_1dof [-p law:=oic]
     ros2 run mic_controller mic_node --ros-args --params-file config/controller/mic_node.yaml
 
-The scenario file is the source of truth for the arm models, the object, the grasps, the
-trajectory and the default gains; parameters (:data:`mic_controller.rules.node_config.SPEC`)
-override the law, estimator, gains and timing.
+The scenario file gives the models, grasps, trajectory and default gains; parameters
+(:data:`mic_controller.rules.node_config.SPEC`) override the law, estimator, gains and timing.
 
 Each tick: the latest /joint_states, /<arm>/ft_sensor/wrench, /object/odom (and
 /sim/contact_wrench when the estimator is ``exact``) -> the core -> joint efforts on
@@ -77,9 +76,15 @@ class MicNode(Node):
     :class:`~mic_controller.rules.tick_cycle.TickCycle`."""
 
     def __init__(self, **node_options: Any) -> None:
-        """``node_options``: rclpy Node's keyword arguments (a context, parameter overrides)
-        for a MicNode made in a process of one's own; ``mic_node`` itself passes none."""
+        """``node_options``: rclpy Node's keyword arguments (a context, parameter overrides)."""
         super().__init__("mic_node", **node_options)
+        try:
+            self._set_up()
+        except BaseException:  # a refused parameter or scenario: no half-made participant left
+            self.destroy_node()
+            raise
+
+    def _set_up(self) -> None:
         name = declare_spec(self, SPEC.part([SCENARIO.name]))[SCENARIO.name]
         if not name:
             raise StartupError(

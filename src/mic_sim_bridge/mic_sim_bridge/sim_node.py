@@ -11,28 +11,22 @@ Topics (see mic_controller.topics for the full contract):
   takes      /<arm>/effort_controller/commands (Float64MultiArray, the arm's joint order),
              /mic/effort_command (mic_msgs/EffortCommand, stamped: used by lockstep)
 
-QoS: every topic is reliable with a keep-last depth of 100 (lockstep must lose nothing, and a
-slow subscriber such as the recorder gets 100 ms of history to catch up from), volatile
-durability (a deeper queue costs memory in the bridge and the recorder, and late ticks in
-real time: bench/HISTORY.md). /clock is reliable too, which rclpy's best-effort /clock
-subscription accepts.
-/sim/status is transient local with a depth of 10: a subscriber that joins late (mic_run's,
-after a short run) gets the last statuses.
+QoS: every topic is reliable, keep-last 100, volatile (lockstep must lose nothing; a slow
+subscriber such as the recorder gets 100 ms of history); /clock too, which rclpy's best-effort
+/clock subscription accepts; /sim/status transient local, keep-last 10 (a subscriber that
+joins late, as mic_run's after a short run, gets the last statuses).
 
-The parameters are :data:`mic_sim_bridge.rules.bridge_config.SPEC`; the lockstep and real-time
-loops, the watchdog and the start conditions are :mod:`mic_sim_bridge.rules.loops`. Both modes
-measure the sensor-to-command time (:mod:`mic_sim_bridge.rules.command_intake`) and, with
-``timing_report``, write it and the real-time factor to a JSON file at the end. This node
-publishes, spins and steps the plant.
+Parameters: :data:`mic_sim_bridge.rules.bridge_config.SPEC`; the loops, the watchdog and the
+start conditions: :mod:`mic_sim_bridge.rules.loops`; the sensor-to-command time:
+:mod:`mic_sim_bridge.rules.command_intake` (``timing_report`` writes it and the real-time
+factor to a JSON file at the end). This node publishes, spins and steps the plant.
 """
 
 from __future__ import annotations
 
-import json
 import os
 import sys
 import time
-from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -47,7 +41,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
-from mic_controller import topics
+from mic_controller import exit_codes, topics
 from mic_controller.parameters import ParameterError
 from mic_controller.ros_runtime import (
     StartupError,
@@ -94,12 +88,18 @@ def _stamp(t_ns: int) -> Time:
 
 
 class SimNode(Node):
-    """The bridge node (a :class:`~mic_sim_bridge.rules.loops.Bridge`). Its loop is driven by
-    :meth:`run`, not by timers, so that lockstep can wait for commands and real time can hold
-    its period."""
+    """The bridge node (a :class:`~mic_sim_bridge.rules.loops.Bridge`), driven by :meth:`run`,
+    not by timers: lockstep waits for commands, real time holds its period."""
 
     def __init__(self) -> None:
         super().__init__("sim_node")
+        try:
+            self._set_up()
+        except BaseException:  # a refused parameter or scenario: no half-made participant left
+            self.destroy_node()
+            raise
+
+    def _set_up(self) -> None:
         values = declare_spec(self, SPEC)
         try:
             executor_kind(values)  # the parameters that must go together, before the scenario
@@ -120,15 +120,11 @@ class SimNode(Node):
         self._status_period, self._clock_period = config.status_period, config.clock_period
         self._polling, self._separate_after = config.polling, config.separate_after_command
         self._tick_limit = config.tick_limit
-        self.noise = SensorNoise(
-            scenario.sensors,
-            [None if a.ft_sensor is None else a.ft_sensor.bias for a in scenario.arms],
-        )
         # arms[].ft_sensor: the wrist wrench in the sensor's frame (MultibodyPlant.ft_readings)
-        ft_readings = getattr(self.plant, "ft_readings", None)
-        self._ft_readings = (
-            ft_readings if any(a.ft_sensor is not None for a in scenario.arms) else None
-        )
+        wrists = [a.ft_sensor for a in scenario.arms]
+        self.noise = SensorNoise(scenario.sensors, [None if w is None else w.bias for w in wrists])
+        in_frames = any(w is not None for w in wrists)
+        self._ft_readings = getattr(self.plant, "ft_readings", None) if in_frames else None
         self.tick = 0
         self.watchdog = Watchdog(config.watchdog_timeout_s)
         arms = command_arms(scenario, getattr(self.plant, "effort_limits", None))
@@ -165,14 +161,8 @@ class SimNode(Node):
         self._spun_wall = 0.0
         self._sensor_tick = -1
         self._separate_sent_tick = -1
-        self._sensors = SensorImages(
-            joint_names,
-            arm_names,
-            [
-                topics.WORLD_FRAME if a.ft_sensor is None else a.ft_sensor.name
-                for a in scenario.arms
-            ],
-        )
+        frames = [topics.WORLD_FRAME if w is None else w.name for w in wrists]
+        self._sensors = SensorImages(joint_names, arm_names, frames)
         self._bundle_bytes = b""
         self._sensor_bytes: list[bytes] = []  # /clock and the separate topics
         self._separate_pending: Measurement | None = None  # their values, not yet written
@@ -320,12 +310,9 @@ class SimNode(Node):
         )
         for line in run_timing.report_lines(report):
             self.get_logger().info(line)
-        path = self.config.timing_report
-        if path:
-            try:
-                Path(path).write_text(json.dumps(report, indent=2))
-            except OSError as exc:
-                self.get_logger().error(f"timing_report {path}: {exc}")
+        error = run_timing.save(report, self.config.timing_report)
+        if error:
+            self.get_logger().error(error)
 
 
 def main(args: list[str] | None = None) -> int:
@@ -337,7 +324,7 @@ def main(args: list[str] | None = None) -> int:
             node = SimNode()
         except StartupError as exc:
             print(str(exc), file=sys.stderr)
-            return 2
+            return exit_codes.USAGE
         executor = make_executor(node.config.executor)
         executor.add_node(node)
         freeze_startup_objects()

@@ -3,6 +3,8 @@ and the run's timing report (``timing_report``, and its summary in the log)."""
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -96,3 +98,14 @@ def finished_line(ticks: int, sim_s: float, wall: float | None) -> str:
     if wall:
         text += f", {wall:.2f} s of wall time from the first step: {sim_s / wall:.2f}x real time"
     return text + ")"
+
+
+def save(report: dict[str, Any], path: str) -> str | None:
+    """Write ``report`` as JSON to ``path`` (nothing for an empty path); the error, if any."""
+    if not path:
+        return None
+    try:
+        Path(path).write_text(json.dumps(report, indent=2))
+    except OSError as exc:
+        return f"timing_report {path}: {exc}"
+    return None

@@ -82,11 +82,16 @@ def model_vs_world(run: McapRun) -> dict[str, Any] | None:
     }
     if texts["controller"] is None or texts["world"] is None:
         return None
-    views = {view: read_yaml(text) for view, text in texts.items() if text is not None}
-    return {
-        "differences": _differences(views["controller"], views["world"], ""),
-        "files": {v: run.metadata[f"mic_scenario_{v}"].get("file") for v in views},
+    files = {v: run.metadata[f"mic_scenario_{v}"].get("file") for v in texts}
+    bodies = {
+        v: [ln for ln in text.splitlines() if not ln.startswith("#")]
+        for v, text in texts.items()
+        if text is not None
     }
+    if bodies["controller"] == bodies["world"]:  # the same file but its header: nothing to parse
+        return {"differences": {}, "files": files}
+    views = {view: read_yaml(text) for view, text in texts.items() if text is not None}
+    return {"differences": _differences(views["controller"], views["world"], ""), "files": files}
 
 
 def _differences(controller: Any, world: Any, key: str) -> dict[str, Any]:

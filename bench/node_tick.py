@@ -51,14 +51,17 @@ class _Node(MicNode):
         )
         self.last_input: Any = None
         self.last_efforts: list[np.ndarray] = []
+        inputs = self.cycle._inputs
 
-    def _inputs(self, *args: Any) -> Any:
-        self.last_input = super()._inputs(*args)
-        return self.last_input
+        def kept(*args: Any) -> Any:
+            self.last_input = inputs(*args)
+            return self.last_input
 
-    def _publish(self, stamp: int, efforts: list[np.ndarray], *rest: Any) -> None:
-        self.last_efforts = efforts
-        super()._publish(stamp, efforts, *rest)
+        self.cycle._inputs = kept  # type: ignore[method-assign]
+
+    def send(self, stamp: int, result: Any, compute_s: float) -> None:
+        self.last_efforts = result.efforts
+        super().send(stamp, result, compute_s)
 
 
 def measure(ticks: int, asleep: bool) -> tuple[list[int], list[int]]:
@@ -69,9 +72,9 @@ def measure(ticks: int, asleep: bool) -> tuple[list[int], list[int]]:
     rclpy.init(context=context)
     node = _Node(context)
     try:
-        scenario = node.scenario
+        scenario = node.config.scenario
         law = factory.controller(
-            scenario, node.law, node.estimator
+            scenario, node.config.law, node.config.estimator
         )  # the scenario's gains, as the node's
         plant = make_plant(scenario)
         images = SensorImages(node.all_joints, node.arm_names)

@@ -1,6 +1,6 @@
 """mic_analyze's throughput against bare MCAP iteration, measured in the same run.
 
-The run: 60 s of the dual_arm_box stream at 1 kHz, as mic_record writes it (16 KiB chunks,
+The run: 60 s of the dual_arm_box stream at 1 kHz, as mic_record writes it (64 KiB chunks,
 uncompressed): per tick /clock, /joint_states (14 joints), two /<arm>/ft_sensor/wrench,
 /object/odom, /sim/contact_wrench, /mic/effort_command, /mic/state, two
 /<arm>/effort_controller/commands, and /sim/status every 100 ticks (~660k messages). The
@@ -36,8 +36,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64MultiArray
 
 from mic_controller.analysis.run import analyze_run
-from mic_controller.recording.mcap_writer import McapWriter
-from mic_controller.recording.rosbag2_layout import OfferedQos, qos_profiles_yaml
+from mic_controller.recording.bag_writer import BagWriter
 from mic_controller.wire.cdr import CdrDecoder
 from mic_controller.wire.msgdef import message_definition
 from mic_msgs.msg import EffortCommand, MicState, SimStatus
@@ -100,20 +99,12 @@ def write_run(path: Path, seconds: float) -> int:
     f64 = struct.Struct("<d")
     stamp = struct.Struct("<iI")
     count = 0
-    with McapWriter(path) as w:
+    with BagWriter(path, write_bag_metadata_file=False) as w:
         w.add_metadata("mic_run", {"scenario": "dual_arm_box"})
-        schemas: dict[str, int] = {}
-        channels: dict[str, int] = {}
-        for topic, msg in templates.items():
-            name = _type_name(msg)
-            if name not in schemas:
-                encoding, text = message_definition(name)
-                schemas[name] = w.add_schema(name, encoding, text.encode())
-            meta = {
-                "offered_qos_profiles": qos_profiles_yaml([OfferedQos()]),
-                "topic_type_hash": "",
-            }
-            channels[topic] = w.add_channel(topic, "cdr", schemas[name], meta)
+        channels = {
+            topic: w.add_topic(topic, _type_name(msg)).channel_id
+            for topic, msg in templates.items()
+        }
         for i in range(round(seconds * 1000)):
             ns = i * 1_000_000
             t = ns * 1e-9
@@ -139,7 +130,7 @@ def write_run(path: Path, seconds: float) -> int:
                     if topic in ("/mic/state", "/mic/effort_command") or "commands" in topic
                     else 0
                 )
-                w.write_message(channels[topic], log + delay, log + delay, bytes(buf))
+                w.write(channels[topic], log + delay, log + delay, bytes(buf))
                 count += 1
     return count
 

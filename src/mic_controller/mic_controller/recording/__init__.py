@@ -6,6 +6,5 @@
   typesys (no rclpy);
 - :mod:`.rosbag2_layout`: rosbag2's bag metadata, the one part no library writes (no rclpy);
 - :mod:`.recorder`: the rclpy node behind ``mic_record`` (raw subscriptions, discovery, the
-  flush timer);
-- :mod:`.mcap_writer`: the former writer's calls, for ``bench/analysis.py`` until it moves on.
+  flush timer).
 """

@@ -17,21 +17,15 @@ import yaml
 from rosbags.interfaces import Qos
 from rosbags.rosbag2.metadata import dump_qos_v9
 
-# The names bench/analysis.py imports from here, until it takes them from .definitions.
-from mic_controller.recording.definitions import offered_qos as OfferedQos  # noqa: N812
-from mic_controller.recording.definitions import qos_profiles_yaml
-
 __all__ = [
     "BAG_METADATA_FILE",
     "BAG_METADATA_RECORD",
     "BAG_METADATA_VERSION",
     "ROS_DISTRO",
-    "OfferedQos",
     "TopicSummary",
     "bag_metadata",
     "bag_metadata_file_yaml",
     "bag_metadata_record_yaml",
-    "qos_profiles_yaml",
 ]
 
 BAG_METADATA_VERSION = 9  # Jazzy; rosbags reads up to 9

@@ -11,6 +11,7 @@ from typing import Any
 import numpy as np
 import pytest
 
+from helpers.rules_rig import Log
 from mic_sim_bridge.commands import CommandBook
 from mic_sim_bridge.rules.command_intake import SENT_TICKS, CommandIntake
 from mic_sim_bridge.rules.run_timing import RunTiming, finished_line, report_lines
@@ -26,20 +27,6 @@ class Clock:
 
     def __call__(self) -> float:
         return self.now
-
-
-class ListLog:
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str]] = []
-
-    def info(self, message: str, **_: Any) -> None:
-        self.lines.append(("info", message))
-
-    def warning(self, message: str, **_: Any) -> None:
-        self.lines.append(("warning", message))
-
-    def error(self, message: str, **_: Any) -> None:
-        self.lines.append(("error", message))
 
 
 def command(names: list[str], effort: list[float], stamp_ns: int) -> Any:
@@ -61,11 +48,11 @@ class Image:
         return SimpleNamespace(get_ns=lambda: self.stamp_ns)
 
 
-def make() -> tuple[CommandIntake, Clock, ListLog]:
+def make() -> tuple[CommandIntake, Clock, Log]:
     book = CommandBook.create(
         [("left", NAMES[:2], np.array([5.0, 0.0])), ("right", NAMES[2:], np.zeros(1))]
     )
-    clock, log = Clock(), ListLog()
+    clock, log = Clock(), Log()
     return CommandIntake(book, MS, log, wall=clock, perf=clock), clock, log
 
 

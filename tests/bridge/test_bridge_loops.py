@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from helpers.rules_rig import Log
 from mic_controller.scenario import load_scenario
 from mic_sim_bridge.commands import CommandBook, Watchdog
 from mic_sim_bridge.rules import loops
@@ -23,20 +24,6 @@ from mic_sim_bridge.rules.command_intake import CommandIntake
 from mic_sim_bridge.rules.run_timing import RunTiming
 
 SPIN_COST_S = 1e-5  # what a spin costs on the fake clock, even one that handles nothing
-
-
-class ListLog:
-    def __init__(self) -> None:
-        self.lines: list[tuple[str, str]] = []
-
-    def info(self, message: str, **_: Any) -> None:
-        self.lines.append(("info", message))
-
-    def warning(self, message: str, **_: Any) -> None:
-        self.lines.append(("warning", message))
-
-    def error(self, message: str, **_: Any) -> None:
-        self.lines.append(("error", message))
 
 
 def effort_command(names: list[str], effort: list[float], stamp_ns: int) -> Any:
@@ -95,7 +82,7 @@ class FakeBridge:
         self.period_ns = self.config.period_ns
         self.arms = command_arms(self.config.scenario, None)
         self.commands = CommandBook.create(self.arms)
-        self.log = ListLog()
+        self.log = Log()
         self.wall = 0.0
         self.intake = CommandIntake(
             self.commands, self.period_ns, self.log, wall=self.clock, perf=self.clock
@@ -147,7 +134,7 @@ class FakeBridge:
     def now_ns(self) -> int:
         return self.tick * self.period_ns
 
-    def get_logger(self) -> ListLog:
+    def get_logger(self) -> Log:
         return self.log
 
     def spin_once(self, timeout_s: float) -> None:

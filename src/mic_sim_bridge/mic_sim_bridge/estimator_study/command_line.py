@@ -100,7 +100,6 @@ def main(argv: list[str] | None = None) -> int:
         "impact_s": IMPACT_S,
         "pp_bound_n": PP_BOUND_N,
         "wall_s": round(wall, 1),
-        "generated": when,
         "runs": [o.record() for o in outcomes],
     }
     if args.json:
@@ -115,7 +114,7 @@ def main(argv: list[str] | None = None) -> int:
         if args.save is not None:
             save_runs(args.save, outcomes, wall, when)
         args.out.mkdir(parents=True, exist_ok=True)
-        (args.out / "estimator_study.md").write_text(page(outcomes, wall, when, command))
+        (args.out / "estimator_study.md").write_text(page(outcomes, wall, command))
         plot(outcomes, args.out / "img" / "estimator_study.png")
         (args.out / "estimator_study.json").write_text(json_text(records))
     except OSError as exc:

@@ -249,7 +249,7 @@ def conclusions(outcomes: Sequence[Outcome]) -> list[str]:
     ]
 
 
-def page(outcomes: Sequence[Outcome], wall_s: float, when: str, command: str) -> str:
+def page(outcomes: Sequence[Outcome], wall_s: float, command: str) -> str:
     grid = [o for o in outcomes if o.case.part == "grid"]
     sweep = [o for o in outcomes if o.case.part == "sweep"]
     noise = ", ".join(f"`{k}` {v:g} {NOISE_UNITS[k]}" for k, v in MIDDLE_NOISE.items())
@@ -272,12 +272,11 @@ def page(outcomes: Sequence[Outcome], wall_s: float, when: str, command: str) ->
             "```",
             "",
             f"({runs} closed-loop runs of 6 s of sim time, one after the other on one core: "
-            f"{wall_s / 60:.0f} min on this 2-core machine at {when}, shared with other "
-            "work; a run takes 2.5-4 s of an idle core, 4.5-7 s with a filter, which falls back "
+            f"{wall_s / 60:.0f} min on this 2-core machine; a run with a filter falls back "
             "to the numpy tick). `--quick` prints the grid's middle noise level and writes "
             "nothing; `--policy` prints the table of the rule the runs imply, as Python; "
             "`--save FILE` keeps the runs and `--load FILE` writes the page from them again. "
-            "Package: `src/mic_sim_bridge/mic_sim_bridge/estimator_study.py`; the figures of "
+            "Package: `src/mic_sim_bridge/mic_sim_bridge/estimator_study/`; the figures of "
             "every run are in `estimator_study.json` beside this page (the rule's test reads "
             "them).",
             "",
